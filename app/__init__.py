@@ -1,0 +1,1 @@
+"""neckstudy: run and score user studies of gaze-driven neck-exoskeleton controllers."""

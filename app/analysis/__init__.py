@@ -1,0 +1,1 @@
+"""Analysis of exported study records: aggregation, agreement, preference models, figures."""

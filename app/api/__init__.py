@@ -1,0 +1,1 @@
+"""HTTP edge: FastAPI app, thin routers, pydantic schemas, auth dependencies."""

@@ -1,0 +1,1 @@
+"""Brace kinematics, safety envelope, device interface and the simulated brace."""

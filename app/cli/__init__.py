@@ -1,0 +1,19 @@
+"""The `neckstudy` command: one sub-application per module of this package."""
+
+from __future__ import annotations
+
+import typer
+
+from app.cli import bench, db, serve, user
+
+cli = typer.Typer(
+    no_args_is_help=True, add_completion=False, help="neckstudy: gaze-driven neck-exoskeleton studies"
+)
+cli.command("serve")(serve.serve)
+cli.add_typer(db.app, name="db")
+cli.add_typer(user.app, name="user")
+cli.command("bench")(bench.bench)
+
+
+def main() -> None:
+    cli()

@@ -1,0 +1,1 @@
+"""Controllers that turn gaze into head motion: families, registry, training, checkpoints."""

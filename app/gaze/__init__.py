@@ -1,0 +1,1 @@
+"""Eye-head recordings: loading, repair, resampling, synthetic participants and live sources."""

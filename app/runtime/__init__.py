@@ -1,0 +1,1 @@
+"""The paced session loop: source, filter, controller, safety, head or brace, task, scene, record."""

@@ -1,0 +1,1 @@
+"""Simulation screening: autoregressive rollouts and their metrics."""

@@ -1,0 +1,1 @@
+"""Study engine: protocols, knockout tournaments, blinding labels, points, normalization."""

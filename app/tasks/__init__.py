@@ -1,0 +1,1 @@
+"""The four VR tasks and the symbol wall: seeded dynamics, gaze hit tests, scoring."""

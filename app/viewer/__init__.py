@@ -1,0 +1,1 @@
+"""viser scenes and per-client roles (participant, experimenter)."""

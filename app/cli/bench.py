@@ -14,7 +14,7 @@ import typer
 from app.bench.figures import Figure, format_table
 
 # section name -> module exposing `run(quick: bool) -> list[Figure]`
-SECTIONS: dict[str, str] = {}
+SECTIONS: dict[str, str] = {"loading": "app.bench.loading"}
 
 
 def bench(

@@ -1,0 +1,10 @@
+"""`neckstudy data ...`: inspect, score and synthesize eye-head recordings."""
+
+from __future__ import annotations
+
+import typer
+
+from app.cli import data_inspect
+
+app = typer.Typer(no_args_is_help=True, help="Eye-head recordings: inspect, score, synthesize.")
+app.command("inspect")(data_inspect.inspect)

@@ -6,6 +6,8 @@ x right, y up, z forward, metres, radians. Every function is vectorized over lea
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from app.gaze.trial import Trial
@@ -97,6 +99,8 @@ def head_rotation(forward: np.ndarray) -> np.ndarray:
     up' = f x right, f. So R @ (0, 0, 1) = forward and R's x axis stays horizontal. When forward is
     (anti)parallel to world up the right axis falls back to world x; a zero forward gives identity.
     """
+    if np.ndim(forward) == 1:
+        return _head_rotation_one(np.asarray(forward, dtype=np.float64))
     f = normalize(forward)
     right = np.cross(WORLD_UP, f)
     rn = np.linalg.norm(right, axis=-1, keepdims=True)
@@ -106,6 +110,23 @@ def head_rotation(forward: np.ndarray) -> np.ndarray:
     f = np.where(np.linalg.norm(f, axis=-1, keepdims=True) < 0.5, np.array([0.0, 0.0, 1.0]), f)
     up = np.cross(f, right)
     return np.stack([right, up, f], axis=-1)
+
+
+def _head_rotation_one(forward: np.ndarray) -> np.ndarray:
+    """`head_rotation` for one (3,) vector in plain floats: the live loops call it every tick, and
+    numpy's vectorized path costs ~20x more for a single vector. Same numbers, same fallbacks."""
+    fx, fy, fz = (float(c) for c in forward)
+    n = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if n <= _ZERO_EPS:  # zero forward: identity, as the vectorized path gives
+        return np.eye(3)
+    fx, fy, fz = fx / n, fy / n, fz / n
+    rn = math.sqrt(fz * fz + fx * fx)  # |world_up x f|, with world_up x f = (fz, 0, -fx)
+    if rn < 1e-9:
+        rx, ry, rz = 1.0, 0.0, 0.0
+    else:
+        rx, ry, rz = fz / rn, 0.0, -fx / rn
+    ux, uy, uz = fy * rz - fz * ry, fz * rx - fx * rz, fx * ry - fy * rx  # f x right
+    return np.array([[rx, ux, fx], [ry, uy, fy], [rz, uz, fz]])
 
 
 def focal_point(

@@ -291,3 +291,12 @@ def test_ray_hits_box_edge_cases() -> None:
         np.zeros((2, 3, 3)), np.tile([0, 0, 1.0], (2, 3, 1)), np.zeros((2, 3, 5, 3)) + c, 0.5
     )
     assert batch.shape == (2, 3, 5) and batch.all()
+
+
+def test_head_rotation_of_one_vector_equals_the_batched_path() -> None:
+    rng = np.random.default_rng(7)
+    v = rng.normal(size=(500, 3))
+    v[0], v[1], v[2], v[3] = 0.0, [0, 1, 0], [0, -2, 0], [1e-14, 0, 0]
+    batched = head_rotation(v)
+    single = np.stack([head_rotation(x) for x in v])
+    np.testing.assert_allclose(single, batched, atol=1e-15)

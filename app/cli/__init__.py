@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from app.cli import bench, data, db, serve, user
+from app.cli import bench, data, db, screen, serve, train, user
 
 cli = typer.Typer(
     no_args_is_help=True, add_completion=False, help="neckstudy: gaze-driven neck-exoskeleton studies"
@@ -13,6 +13,8 @@ cli.command("serve")(serve.serve)
 cli.add_typer(db.app, name="db")
 cli.add_typer(user.app, name="user")
 cli.add_typer(data.app, name="data")
+cli.command("train")(train.train)
+cli.command("screen")(screen.screen)
 cli.command("bench")(bench.bench)
 
 

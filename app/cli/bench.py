@@ -14,7 +14,11 @@ import typer
 from app.bench.figures import Figure, format_table
 
 # section name -> module exposing `run(quick: bool) -> list[Figure]`
-SECTIONS: dict[str, str] = {"loading": "app.bench.loading"}
+SECTIONS: dict[str, str] = {
+    "loading": "app.bench.loading",
+    "rollout": "app.bench.rollout",
+    "live_step": "app.bench.live_step",
+}
 
 
 def bench(

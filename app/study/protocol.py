@@ -171,7 +171,7 @@ def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: b
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
-def _read_yaml(text: str, source: str) -> Any:
+def read_yaml(text: str, source: str) -> Any:
     try:
         return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass: no arbitrary objects
     except yaml.MarkedYAMLError as exc:
@@ -190,7 +190,7 @@ def _read_yaml(text: str, source: str) -> Any:
         raise ProtocolError(source, [f"YAML: {exc}"]) from exc
 
 
-def _problems(exc: ValidationError) -> list[str]:
+def validation_problems(exc: ValidationError) -> list[str]:
     problems = []
     for error in exc.errors(include_url=False):
         message = error["msg"].removeprefix("Value error, ")
@@ -212,13 +212,13 @@ def parse_protocol(text: str, source: str = "<string>") -> Protocol:
     Raises:
         ProtocolError: on YAML syntax errors (with the line) or invalid fields (with the field path).
     """
-    data = _read_yaml(text, source)
+    data = read_yaml(text, source)
     if not isinstance(data, dict):
         raise ProtocolError(source, [f"expected a mapping of protocol fields, got {type(data).__name__}"])
     try:
         return Protocol.model_validate(data)
     except ValidationError as exc:
-        raise ProtocolError(source, _problems(exc)) from exc
+        raise ProtocolError(source, validation_problems(exc)) from exc
 
 
 def load_protocol(path: str | Path) -> Protocol:
@@ -261,7 +261,7 @@ def bundled_protocols(directory: str | Path) -> list[Protocol]:
             text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise ProtocolError(str(path), [f"cannot read protocol: {exc}"]) from exc
-        data = _read_yaml(text, str(path))
+        data = read_yaml(text, str(path))
         layer = data.get("layer") if isinstance(data, dict) else None
         if isinstance(layer, str) and layer not in LAYER_TASKS:
             continue

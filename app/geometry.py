@@ -32,7 +32,10 @@ def normalize(v: np.ndarray) -> np.ndarray:
     becoming NaN.
     """
     v = np.asarray(v, dtype=np.float64)
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    if v.shape == (3,):  # the live loops' single vectors: plain floats, same numbers
+        return np.array(unit_one(*v.tolist()))
+    # sqrt(add.reduce(v * v)) is what np.linalg.norm computes here, without its dispatch.
+    n = np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True))
     safe = n > _ZERO_EPS
     return np.where(safe, v / np.where(safe, n, 1.0), 0.0)
 
@@ -41,7 +44,13 @@ def pitch_yaw(v: np.ndarray) -> np.ndarray:
     """(..., 3) directions -> (..., 2) [pitch, yaw]; pitch = atan2(y, z) up +, yaw = atan2(x, z) right +."""
     v = np.asarray(v, dtype=np.float64)
     assert v.shape[-1] == 3, f"expected (..., 3), got {v.shape}"
-    return np.stack([np.arctan2(v[..., 1], v[..., 2]), np.arctan2(v[..., 0], v[..., 2])], axis=-1)
+    if v.ndim == 1:  # math.atan2 and np.arctan2 agree to the bit
+        x, y, z = v.tolist()
+        return np.array([math.atan2(y, z), math.atan2(x, z)])
+    out = np.empty(v.shape[:-1] + (2,))
+    np.arctan2(v[..., 1], v[..., 2], out=out[..., 0])
+    np.arctan2(v[..., 0], v[..., 2], out=out[..., 1])
+    return out
 
 
 def direction_from_pitch_yaw(angles: np.ndarray) -> np.ndarray:
@@ -52,9 +61,34 @@ def direction_from_pitch_yaw(angles: np.ndarray) -> np.ndarray:
     """
     a = np.asarray(angles, dtype=np.float64)
     assert a.shape[-1] == 2, f"expected (..., 2), got {a.shape}"
+    if a.ndim == 1:  # math's sin/cos agree with numpy's to the bit
+        return np.array(direction_one(*a.tolist()))
     p, y = a[..., 0], a[..., 1]
-    v = np.stack([np.sin(y) * np.cos(p), np.sin(p) * np.cos(y), np.cos(p) * np.cos(y)], axis=-1)
+    cp, cy = np.cos(p), np.cos(y)
+    v = np.empty(a.shape[:-1] + (3,))
+    np.multiply(np.sin(y), cp, out=v[..., 0])
+    np.multiply(np.sin(p), cy, out=v[..., 1])
+    np.multiply(cp, cy, out=v[..., 2])
     return normalize(v)
+
+
+Vec3 = tuple[float, float, float]
+
+
+# Plain-float forms of the functions here, for code that runs once per live sample: numpy costs
+# ~1-5 µs a call on a single vector, these a fraction of that. Same operations, same order.
+
+
+def unit_one(x: float, y: float, z: float) -> Vec3:
+    """`normalize` of one vector (zero, or near-zero, stays exactly zero)."""
+    n = math.sqrt(x * x + y * y + z * z)
+    return (x / n, y / n, z / n) if n > _ZERO_EPS else (0.0, 0.0, 0.0)
+
+
+def direction_one(pitch: float, yaw: float) -> Vec3:
+    """`direction_from_pitch_yaw` of one [pitch, yaw]."""
+    cp, cy = math.cos(pitch), math.cos(yaw)
+    return unit_one(math.sin(yaw) * cp, math.sin(pitch) * cy, cp * cy)
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -115,18 +149,28 @@ def head_rotation(forward: np.ndarray) -> np.ndarray:
 def _head_rotation_one(forward: np.ndarray) -> np.ndarray:
     """`head_rotation` for one (3,) vector in plain floats: the live loops call it every tick, and
     numpy's vectorized path costs ~20x more for a single vector. Same numbers, same fallbacks."""
-    fx, fy, fz = (float(c) for c in forward)
-    n = math.sqrt(fx * fx + fy * fy + fz * fz)
-    if n <= _ZERO_EPS:  # zero forward: identity, as the vectorized path gives
+    axes = head_axes(*(float(c) for c in forward))
+    if axes is None:  # zero forward: identity, as the vectorized path gives
         return np.eye(3)
+    (rx, ry, rz), (ux, uy, uz), (fx, fy, fz) = axes
+    return np.array([[rx, ux, fx], [ry, uy, fy], [rz, uz, fz]])
+
+
+def head_axes(fx: float, fy: float, fz: float) -> tuple[Vec3, Vec3, Vec3] | None:
+    """The columns (right, up, forward) of `head_rotation` for one forward, in plain floats; None
+    for a zero forward (whose rotation is the identity). For per-sample code that goes on to use
+    the axes in float arithmetic."""
+    n = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if n <= _ZERO_EPS:
+        return None
     fx, fy, fz = fx / n, fy / n, fz / n
     rn = math.sqrt(fz * fz + fx * fx)  # |world_up x f|, with world_up x f = (fz, 0, -fx)
     if rn < 1e-9:
         rx, ry, rz = 1.0, 0.0, 0.0
     else:
         rx, ry, rz = fz / rn, 0.0, -fx / rn
-    ux, uy, uz = fy * rz - fz * ry, fz * rx - fx * rz, fx * ry - fy * rx  # f x right
-    return np.array([[rx, ux, fx], [ry, uy, fy], [rz, uz, fz]])
+    up = (fy * rz - fz * ry, fz * rx - fx * rz, fx * ry - fy * rx)  # f x right
+    return (rx, ry, rz), up, (fx, fy, fz)
 
 
 def focal_point(
@@ -147,7 +191,10 @@ def focal_point(
         infinity) are invalid and hold NaN. Valid points may lie behind the eyes when the rays
         diverge; callers filter by depth (as `focal_points_for_trial` does).
     """
-    p_l, g_l, p_r, g_r = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (p_l, g_l, p_r, g_r)))
+    args = [np.asarray(a, dtype=np.float64) for a in (p_l, g_l, p_r, g_r)]
+    if all(a.shape == (3,) for a in args):  # the live loop's one pair of rays, in plain floats
+        return _focal_point_one(*(a.tolist() for a in args))
+    p_l, g_l, p_r, g_r = np.broadcast_arrays(*args)
     gl = normalize(g_l)
     gr = normalize(g_r)
     cross = np.cross(gl, gr)
@@ -161,6 +208,43 @@ def focal_point(
     c = np.linalg.solve(a, (p_r - p_l)[..., None])[..., 0]  # (..., 3) = c_l, c_r, c_f
     points = p_l + c[..., :1] * gl + 0.5 * c[..., 2:3] * gf
     return np.where(valid[..., None], points, np.nan), valid
+
+
+def _focal_point_one(
+    p_l: list[float], g_l: list[float], p_r: list[float], g_r: list[float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """`focal_point` for one pair of (3,) rays: the batched solve is ~100x this for a single row.
+
+    Same system, solved in closed form: g_f is a unit vector orthogonal to g_l and g_r, so dotting
+    the system with g_f gives c_f = g_f . b, and with g_l and g_r a 2x2 system whose determinant
+    is -|g_l x g_r|^2 (b = p_r - p_l). Agrees with the solve to rounding.
+    """
+    lx, ly, lz = g_l
+    rx, ry, rz = g_r
+    nl = math.sqrt(lx * lx + ly * ly + lz * lz)
+    nr = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if not (nl > _ZERO_EPS and nr > _ZERO_EPS):  # a closed eye (normalize keeps it zero)
+        return np.full(3, np.nan), np.array(False)
+    lx, ly, lz = lx / nl, ly / nl, lz / nl
+    rx, ry, rz = rx / nr, ry / nr, rz / nr
+    cx, cy, cz = ly * rz - lz * ry, lz * rx - lx * rz, lx * ry - ly * rx
+    cn2 = cx * cx + cy * cy + cz * cz
+    cn = math.sqrt(cn2)
+    if not cn >= PARALLEL_EPS:
+        return np.full(3, np.nan), np.array(False)
+    fx, fy, fz = cx / cn, cy / cn, cz / cn
+    bx, by, bz = p_r[0] - p_l[0], p_r[1] - p_l[1], p_r[2] - p_l[2]
+    k = lx * rx + ly * ry + lz * rz
+    u = lx * bx + ly * by + lz * bz  # c_l - k c_r = g_l . b
+    w = rx * bx + ry * by + rz * bz  # k c_l - c_r = g_r . b
+    c_l = (u - k * w) / cn2  # 1 - k^2 = |g_l x g_r|^2 for unit rays
+    half_f = 0.5 * (fx * bx + fy * by + fz * bz)
+    point = [
+        p_l[0] + c_l * lx + half_f * fx,
+        p_l[1] + c_l * ly + half_f * fy,
+        p_l[2] + c_l * lz + half_f * fz,
+    ]
+    return np.array(point), np.array(True)
 
 
 def focal_points_for_trial(

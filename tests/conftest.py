@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -33,52 +35,77 @@ def _backends() -> list[str]:
     return ["sqlite", "postgresql"]
 
 
-@pytest.fixture(scope="session", params=_backends())
-def migrated_url(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
-    """A migrated, empty database URL per back end (created once per test session)."""
+@contextmanager
+def _empty_database(backend: str, directory: Path, name: str) -> Iterator[str]:
+    """The URL of a database with no tables: a SQLite file, or a fresh PostgreSQL schema."""
     from sqlalchemy import text
 
     from app.db.engine import make_engine
-    from app.db.migrate import upgrade
 
-    if request.param == "sqlite":
-        url = f"sqlite:///{tmp_path_factory.mktemp('db') / 'neckstudy.db'}"
-        upgrade(url)
-        yield url
+    if backend == "sqlite":
+        yield f"sqlite:///{directory / f'{name}.db'}"
         return
     base = os.environ.get(POSTGRES_ENV)
     if not base:
         if os.environ.get("CI"):
             pytest.fail(f"{POSTGRES_ENV} is not set: CI must test PostgreSQL too")
         pytest.skip(f"set {POSTGRES_ENV} to test PostgreSQL")
-    schema = f"t_{os.getpid()}"
+    schema = f"t_{os.getpid()}_{name}"
     admin = make_engine(base)
     with admin.begin() as conn:
         conn.execute(text(f"DROP SCHEMA IF EXISTS {schema} CASCADE"))
         conn.execute(text(f"CREATE SCHEMA {schema}"))
     sep = "&" if "?" in base else "?"
-    url = f"{base}{sep}options=-csearch_path%3D{schema}"
-    upgrade(url)
-    yield url
-    with admin.begin() as conn:
-        conn.execute(text(f"DROP SCHEMA IF EXISTS {schema} CASCADE"))
-    admin.dispose()
+    try:
+        yield f"{base}{sep}options=-csearch_path%3D{schema}"
+    finally:
+        with admin.begin() as conn:
+            conn.execute(text(f"DROP SCHEMA IF EXISTS {schema} CASCADE"))
+        admin.dispose()
 
 
-@pytest.fixture
-def db_url(migrated_url: str):  # type: ignore[no-untyped-def]
-    """The migrated database, emptied after the test."""
+@pytest.fixture(scope="session", params=_backends())
+def migrated_url(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    """A migrated, empty database URL per back end (created once per test session)."""
+    from app.db.migrate import upgrade
+
+    with _empty_database(request.param, tmp_path_factory.mktemp("db"), "main") as url:
+        upgrade(url)
+        yield url
+
+
+@pytest.fixture(params=_backends())
+def empty_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    """A database without any tables, per back end and per test (for migration tests)."""
+    with _empty_database(request.param, tmp_path, "empty") as url:
+        yield url
+
+
+def _empty_tables(url: str) -> None:
     from sqlalchemy import delete
 
     from app.db.engine import make_engine
     from app.db.models import Base
 
-    yield migrated_url
-    engine = make_engine(migrated_url)
+    engine = make_engine(url)
     with engine.begin() as conn:
         for table in reversed(Base.metadata.sorted_tables):
             conn.execute(delete(table))
     engine.dispose()
+
+
+@pytest.fixture
+def db_url(migrated_url: str) -> Iterator[str]:
+    """The migrated database, emptied after the test."""
+    yield migrated_url
+    _empty_tables(migrated_url)
+
+
+@pytest.fixture(scope="module")
+def module_db_url(migrated_url: str) -> Iterator[str]:
+    """The migrated database shared by one module's tests (data seeded once), emptied after them."""
+    yield migrated_url
+    _empty_tables(migrated_url)
 
 
 @pytest.fixture

@@ -16,12 +16,30 @@ from app.study.protocol import Protocol
 
 COOKIE_NAME = "neckstudy_token"
 
+# What a request without valid credentials is told; a participant's client can receive these too,
+# so they are part of the vocabulary that must not name a controller (views.participant_vocabulary).
+SIGN_IN = "sign in: send 'Authorization: Bearer <token>'"
+BAD_TOKEN = "invalid or expired token"
+PARTICIPANT_NOT_ALLOWED = "a participant token cannot use experimenter endpoints"
+PARTICIPANT_SIGN_IN = "send the session's participant token"
+UNKNOWN_PARTICIPANT_TOKEN = "unknown participant token"
+AUTH_MESSAGES = (SIGN_IN, BAD_TOKEN, PARTICIPANT_NOT_ALLOWED, PARTICIPANT_SIGN_IN, UNKNOWN_PARTICIPANT_TOKEN)
+
 # Database ids in paths: bounded so no back end overflows on a hostile value.
 DbId = Annotated[int, Path(ge=1, le=2**31 - 1)]
 
 
+SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
+
+
 def get_db(request: Request) -> Iterator[Session]:
-    with request.app.state.session_factory() as session:
+    """One database session per request; requests that may change state get a writing session."""
+    factory = (
+        request.app.state.session_factory
+        if request.method in SAFE_METHODS
+        else request.app.state.write_session_factory
+    )
+    with factory() as session:
         yield session
 
 
@@ -50,23 +68,20 @@ def _bearer(request: Request) -> str | None:
     return None
 
 
+def experimenter_credential(request: Request) -> str | None:
+    """The token the request authenticates with: the bearer header, else the dashboard cookie."""
+    return _bearer(request) or request.cookies.get(COOKIE_NAME) or None
+
+
 def current_experimenter(request: Request, db: SessionDep) -> Experimenter:
-    token = _bearer(request) or request.cookies.get(COOKIE_NAME)
+    token = experimenter_credential(request)
     if not token:
-        raise HTTPException(
-            status.HTTP_401_UNAUTHORIZED,
-            "sign in: send 'Authorization: Bearer <token>'",
-            headers={"WWW-Authenticate": "Bearer"},
-        )
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, SIGN_IN, headers={"WWW-Authenticate": "Bearer"})
     user = experimenter_for_token(db, token)
     if user is None:
         if session_for_participant_token(db, token) is not None:
-            raise HTTPException(
-                status.HTTP_403_FORBIDDEN, "a participant token cannot use experimenter endpoints"
-            )
-        raise HTTPException(
-            status.HTTP_401_UNAUTHORIZED, "invalid or expired token", headers={"WWW-Authenticate": "Bearer"}
-        )
+            raise HTTPException(status.HTTP_403_FORBIDDEN, PARTICIPANT_NOT_ALLOWED)
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, BAD_TOKEN, headers={"WWW-Authenticate": "Bearer"})
     return user
 
 
@@ -80,10 +95,10 @@ def current_participant_session(
 ) -> StudySession:
     token = x_participant_token or _bearer(request) or request.query_params.get("token")
     if not token:
-        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "send the session's participant token")
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, PARTICIPANT_SIGN_IN)
     ss = session_for_participant_token(db, token)
     if ss is None:
-        raise HTTPException(status.HTTP_401_UNAUTHORIZED, "unknown participant token")
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, UNKNOWN_PARTICIPANT_TOKEN)
     return ss
 
 
@@ -91,7 +106,13 @@ ParticipantSession = Annotated[StudySession, Depends(current_participant_session
 
 IdempotencyKey = Annotated[
     str | None,
-    Header(alias="Idempotency-Key", min_length=1, max_length=200, description="repeat-safe POSTs"),
+    Header(
+        alias="Idempotency-Key",
+        min_length=1,
+        max_length=200,
+        pattern=r"^[\x21-\x7e]+$",
+        description="repeat-safe POSTs: a repeat returns the first response; visible ASCII",
+    ),
 ]
 
 

@@ -2,18 +2,42 @@
 
 from __future__ import annotations
 
-from datetime import datetime
+from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, StringConstraints
+from pydantic import Strict as PydanticStrict
 
 Name = Annotated[str, StringConstraints(pattern=r"^[a-z0-9][a-z0-9_-]{0,99}$")]
-ShortText = Annotated[str, StringConstraints(min_length=1, max_length=200)]
+# Form text has no control characters (PostgreSQL cannot even store NUL).
+PRINTABLE = r"^[^\x00-\x1f\x7f]*$"
+ShortText = Annotated[str, StringConstraints(min_length=1, max_length=200, pattern=PRINTABLE)]
 Code = Annotated[str, StringConstraints(pattern=r"^[A-Z0-9]{1,16}$")]
+Tag = Annotated[str, StringConstraints(min_length=1, max_length=32, pattern=PRINTABLE)]
+TaskName = Annotated[str, StringConstraints(max_length=64, pattern=r"^[a-z0-9]+(?:[-_][a-z0-9]+)*$")]
+
+
+def _to_utc(value: datetime) -> datetime:
+    if value.tzinfo is None:
+        raise ValueError("needs a timezone, e.g. 2026-01-31T10:00:00Z")
+    try:
+        value = value.astimezone(UTC)
+    except OverflowError:
+        raise ValueError("is out of range") from None
+    if not 1900 <= value.year <= 2999:
+        raise ValueError("must lie between the years 1900 and 2999")
+    return value
+
+
+# An aware timestamp, stored in UTC (SQLite would otherwise keep local digits and drop the offset);
+# JSON has no datetime type, so an ISO string is parsed even though bodies are otherwise strict.
+UtcDatetime = Annotated[datetime, PydanticStrict(False), AfterValidator(_to_utc)]
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", ser_json_inf_nan="null")
+    """Request bodies: no unknown fields, and no coercion ("3", true and 3.0 are not the integer 3)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, ser_json_inf_nan="null")
 
 
 class Message(BaseModel):
@@ -21,7 +45,7 @@ class Message(BaseModel):
 
 
 class LoginIn(Strict):
-    username: Annotated[str, StringConstraints(min_length=1, max_length=64)]
+    username: Annotated[str, StringConstraints(min_length=1, max_length=64, pattern=PRINTABLE)]
     password: Annotated[str, StringConstraints(min_length=1, max_length=200)]
 
 
@@ -78,11 +102,11 @@ class StudyDetail(StudyOut):
 
 class ParticipantCreate(Strict):
     age: Annotated[int, Field(ge=0, le=130)] | None = None
-    sex: Annotated[str, StringConstraints(max_length=32)] | None = None
+    sex: Annotated[str, StringConstraints(max_length=32, pattern=PRINTABLE)] | None = None
     vr_experience: Literal["none", "some", "regular"] | None = None
     glasses: bool | None = None
-    consent_version: Annotated[str, StringConstraints(min_length=1, max_length=32)] | None = None
-    consent_given_at: datetime | None = None
+    consent_version: Tag | None = None
+    consent_given_at: UtcDatetime | None = None
 
 
 class ParticipantOut(BaseModel):
@@ -161,6 +185,13 @@ class TrialAbort(Strict):
 
 class AnswerIn(Strict):
     answer: Literal["first", "second", "none"]
+
+
+class UndoIn(Strict):
+    comparison_id: Annotated[int, Field(ge=1, le=2**31 - 1)] | None = Field(
+        default=None,
+        description="the answered comparison meant; 409 if another answer is the last (a double click)",
+    )
 
 
 class ParticipantView(BaseModel):

@@ -2,10 +2,20 @@
 
 from __future__ import annotations
 
-from app.api.schemas import ComparisonOut, SessionOut, StepOut, TrialOut
-from app.db.models import Comparison, StudySession, Trial
+from typing import Any, get_args
+
+from app.api.deps import AUTH_MESSAGES
+from app.api.schemas import AuditOut, ComparisonOut, ParticipantView, SessionOut, StepOut, TrialOut
+from app.db.models import AuditEvent, Comparison, StudySession, Trial
 from app.db.session_flow import next_step
 from app.db.studies import study_protocol
+from app.study.blinding import find_leaks
+from app.study.protocol import Protocol
+
+# Audit payload fields that name controllers (withheld from a blinded experimenter).
+_CONTROLLER_FIELDS = ("winner", "points")
+# Starlette's own error bodies, which any client can provoke.
+_ERROR_WORDS = ("detail", "Not Found", "Method Not Allowed")
 
 
 def experimenter_blinded(ss: StudySession) -> bool:
@@ -69,3 +79,33 @@ def session_out(ss: StudySession) -> SessionOut:
         finished_at=ss.finished_at,
         next=step_out(ss),
     )
+
+
+def audit_out(event: AuditEvent, *, blinded: bool) -> AuditOut:
+    out = AuditOut.model_validate(event)
+    if blinded:
+        out.payload = {k: v for k, v in out.payload.items() if k not in _CONTROLLER_FIELDS}
+    return out
+
+
+def participant_vocabulary(protocol: Protocol) -> list[str]:
+    """Every word a participant's client can receive in a study run under `protocol`.
+
+    The participant view's field names and fixed values, the labels, the task names and the
+    messages of a refused participant token: a controller named like any of them would be named
+    to the participant.
+    """
+    words: list[Any] = list(ParticipantView.model_fields)
+    for field in ParticipantView.model_fields.values():
+        words += [a for a in get_args(field.annotation) if isinstance(a, str)]
+    words += [*protocol.blinding.labels, *(t.name for t in protocol.tasks)]
+    return [*words, *AUTH_MESSAGES, *_ERROR_WORDS]
+
+
+def blinding_problems(protocol: Protocol) -> list[str]:
+    """Controllers that a participant's client would see named (see `participant_vocabulary`)."""
+    return [
+        f"controllers: {name!r} also occurs in what the participant's page receives "
+        "(a label, a task name or a fixed word of its view); rename the controller"
+        for name in find_leaks(participant_vocabulary(protocol), protocol.controllers)
+    ]

@@ -18,6 +18,7 @@ SECTIONS: dict[str, str] = {
     "loading": "app.bench.loading",
     "rollout": "app.bench.rollout",
     "live_step": "app.bench.live_step",
+    "live": "app.bench.live",
 }
 
 

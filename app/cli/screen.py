@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 from typing import Annotated
 
@@ -11,7 +12,7 @@ from app.config import get_settings
 from app.controllers.registry import SHIPPED_DIR
 from app.gaze.raw import RecordingError
 from app.screening.protocol import load_screening_protocol
-from app.screening.report import write_report
+from app.screening.report import RESULT_FILE, write_report
 from app.screening.screen import screen as run_screening
 from app.study.protocol import ProtocolError
 
@@ -39,6 +40,10 @@ def screen(
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     report = write_report(result, out)
+    # The server shows the latest result as the funnel's first layer.
+    published = settings.DATA_DIR / "screening"
+    published.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(out / RESULT_FILE, published / RESULT_FILE)
     for c in result.controllers:
         typer.echo(f"{c.name:12s} {c.status:8s} {c.reason}")
     typer.echo(f"wrote {report} ({result.seconds:.1f} s)", err=True)

@@ -21,18 +21,20 @@ def ensure_first_account(settings: Settings) -> str | None:
     """On an empty database, create `admin` with a random password so the lab can sign in at once."""
     engine = make_engine(settings.DATABASE_URL)
     try:
-        with make_session_factory(engine)() as session:
+        with make_session_factory(engine, write=True)() as session:
             if session.scalar(select(Experimenter).limit(1)) is not None:
                 return None
             password = secrets.token_urlsafe(12)
             create_experimenter(session, username="admin", password=password, is_admin=True)
+            # The file first: a crash between the two must not leave an account nobody can sign in to.
+            settings.DATA_DIR.mkdir(parents=True, exist_ok=True)
+            path = settings.DATA_DIR / "initial-admin-password.txt"
+            path.touch(mode=0o600)
+            path.chmod(0o600)
+            path.write_text(password + "\n")
             session.commit()
     finally:
         engine.dispose()
-    settings.DATA_DIR.mkdir(parents=True, exist_ok=True)
-    path = settings.DATA_DIR / "initial-admin-password.txt"
-    path.write_text(password + "\n")
-    path.chmod(0o600)
     return password
 
 

@@ -28,7 +28,7 @@ def create(
     upgrade(settings.DATABASE_URL)
     engine = make_engine(settings.DATABASE_URL)
     try:
-        with make_session_factory(engine)() as session:
+        with make_session_factory(engine, write=True)() as session:
             create_experimenter(session, username=username, password=password, is_admin=admin)
             session.commit()
     except (Conflict, Invalid) as exc:

@@ -33,7 +33,18 @@ def run_once(
         earlier = _lookup(session, actor, key)
         if earlier is not None:
             return _replay(earlier, fingerprint)
-    status, body = action()
+    try:
+        status, body = action()
+    except Conflict:
+        # The state may have changed under us because an identical request (same key) committed
+        # while this one waited for the session lock: then its response is the answer.
+        if not key:
+            raise
+        session.rollback()
+        earlier = _lookup(session, actor, key)
+        if earlier is None:
+            raise
+        return _replay(earlier, fingerprint)
     if key:
         session.add(
             IdempotencyRecord(

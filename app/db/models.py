@@ -6,7 +6,19 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Any
 
-from sqlalchemy import JSON, BigInteger, DateTime, Float, ForeignKey, MetaData, String, Text, UniqueConstraint
+from sqlalchemy import (
+    JSON,
+    BigInteger,
+    DateTime,
+    Float,
+    ForeignKey,
+    Index,
+    MetaData,
+    String,
+    Text,
+    UniqueConstraint,
+    text,
+)
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 from sqlalchemy.types import TypeDecorator
 
@@ -31,9 +43,12 @@ class UTCDateTime(TypeDecorator[datetime]):
     cache_ok = True
 
     def process_bind_param(self, value: datetime | None, dialect: Any) -> datetime | None:
-        if value is not None and value.tzinfo is None:
+        if value is None:
+            return None
+        if value.tzinfo is None:
             raise ValueError("naive datetime; use UTC-aware datetimes")
-        return value
+        # SQLite keeps the wall-clock digits and drops the offset: store every value in UTC.
+        return value.astimezone(UTC)
 
     def process_result_value(self, value: datetime | None, dialect: Any) -> datetime | None:
         if value is not None and value.tzinfo is None:
@@ -166,9 +181,20 @@ class TaskBlock(Base):
 
 class Comparison(Base):
     __tablename__ = "comparisons"
+    __table_args__ = (
+        # The knockout has one live comparison per index; a second one (from a lost race) is refused.
+        Index(
+            "uq_comparisons_live_block_index",
+            "block_id",
+            "index",
+            unique=True,
+            sqlite_where=text("voided_at IS NULL"),
+            postgresql_where=text("voided_at IS NULL"),
+        ),
+    )
 
     id: Mapped[int] = mapped_column(primary_key=True)
-    block_id: Mapped[int] = mapped_column(ForeignKey("task_blocks.id", ondelete="CASCADE"))
+    block_id: Mapped[int] = mapped_column(ForeignKey("task_blocks.id", ondelete="CASCADE"), index=True)
     index: Mapped[int]
     incumbent: Mapped[str] = mapped_column(String(64))
     challenger: Mapped[str] = mapped_column(String(64))
@@ -190,8 +216,10 @@ class Trial(Base):
     __tablename__ = "trials"
 
     id: Mapped[int] = mapped_column(primary_key=True)
-    block_id: Mapped[int] = mapped_column(ForeignKey("task_blocks.id", ondelete="CASCADE"))
-    comparison_id: Mapped[int | None] = mapped_column(ForeignKey("comparisons.id", ondelete="CASCADE"))
+    block_id: Mapped[int] = mapped_column(ForeignKey("task_blocks.id", ondelete="CASCADE"), index=True)
+    comparison_id: Mapped[int | None] = mapped_column(
+        ForeignKey("comparisons.id", ondelete="CASCADE"), index=True
+    )
     sequence: Mapped[int]  # order within the block
     kind: Mapped[str] = mapped_column(String(16))  # familiarization | comparison
     presentation: Mapped[int | None]  # 1 = first, 2 = second within its comparison
@@ -249,7 +277,8 @@ class AuditEvent(Base):
     actor: Mapped[str] = mapped_column(String(80))
     kind: Mapped[str] = mapped_column(String(64))
     study_id: Mapped[int | None] = mapped_column(ForeignKey("studies.id"))
-    session_id: Mapped[int | None] = mapped_column(ForeignKey("sessions.id"))
+    # Indexed: the audit trail is read per session.
+    session_id: Mapped[int | None] = mapped_column(ForeignKey("sessions.id"), index=True)
     payload: Mapped[dict[str, Any]]
 
 

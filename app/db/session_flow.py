@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import secrets
 from dataclasses import dataclass
+from typing import Any
 
-from sqlalchemy import delete, select
-from sqlalchemy.orm import Session
+from sqlalchemy import Select, delete, select
+from sqlalchemy.orm import Session, joinedload
 
 from app.db import audit
 from app.db.accounts import token_digest
@@ -44,9 +45,18 @@ class Step:
 
 # ---------------------------------------------------------------------------------------------- reads
 
+# Every request that reads one row of a session walks up to the session and its study (for the
+# protocol): one query with joins instead of one lazy load per step.
+_WITH_STUDY = (joinedload(StudySession.study),)
+_BLOCK_UP = joinedload(TaskBlock.session).joinedload(StudySession.study)
 
-def get_session(session: Session, session_id: int) -> StudySession:
-    row = session.get(StudySession, session_id)
+
+def get_session(session: Session, session_id: int, *, for_update: bool = False) -> StudySession:
+    """A session; `for_update` first locks it for a change (call it before reading its rows)."""
+    if for_update:
+        owner = select(StudySession.id).where(StudySession.id == session_id)
+        _lock(session, owner, f"no session {session_id}")
+    row = session.get(StudySession, session_id, options=_WITH_STUDY)
     if row is None:
         raise NotFound(f"no session {session_id}")
     return row
@@ -65,15 +75,32 @@ def list_sessions(session: Session, *, study_id: int | None = None) -> list[Stud
     return list(session.scalars(query))
 
 
-def get_trial(session: Session, trial_id: int) -> Trial:
-    row = session.get(Trial, trial_id)
+def _owner(block_id: Any) -> Select[tuple[int]]:
+    """The id of the session that owns a block (a value or a scalar subquery), as a query to lock."""
+    return (
+        select(StudySession.id)
+        .join(TaskBlock, TaskBlock.session_id == StudySession.id)
+        .where(TaskBlock.id == block_id)
+    )
+
+
+def get_trial(session: Session, trial_id: int, *, for_update: bool = False) -> Trial:
+    """A trial; `for_update` first locks its session for a change (see `get_session`)."""
+    if for_update:
+        block = select(Trial.block_id).where(Trial.id == trial_id).scalar_subquery()
+        _lock(session, _owner(block), f"no trial {trial_id}")
+    row = session.get(Trial, trial_id, options=(joinedload(Trial.block).options(_BLOCK_UP),))
     if row is None:
         raise NotFound(f"no trial {trial_id}")
     return row
 
 
-def get_comparison(session: Session, comparison_id: int) -> Comparison:
-    row = session.get(Comparison, comparison_id)
+def get_comparison(session: Session, comparison_id: int, *, for_update: bool = False) -> Comparison:
+    """A comparison; `for_update` first locks its session for a change (see `get_session`)."""
+    if for_update:
+        block = select(Comparison.block_id).where(Comparison.id == comparison_id).scalar_subquery()
+        _lock(session, _owner(block), f"no comparison {comparison_id}")
+    row = session.get(Comparison, comparison_id, options=(joinedload(Comparison.block).options(_BLOCK_UP),))
     if row is None:
         raise NotFound(f"no comparison {comparison_id}")
     return row
@@ -100,6 +127,39 @@ def next_step(ss: StudySession) -> Step:
         return Step(kind="trial", block=block, trial=trial)
     comparison = live_comparisons(block)[-1]
     return Step(kind="answer", block=block, comparison=comparison)
+
+
+# session.info key: (the transaction, ids of the sessions it has locked).
+_LOCKS = "neckstudy_locked_sessions"
+
+
+def _lock(session: Session, owner: Select[tuple[int]], missing: str) -> int:
+    """Lock the session row that `owner` selects, for the rest of the transaction."""
+    session_id = session.scalar(owner.with_for_update(of=StudySession))
+    if session_id is None:
+        raise NotFound(missing)
+    txn = session.get_transaction()
+    held = session.info.get(_LOCKS)
+    ids = held[1] if held is not None and held[0] is txn else set()
+    session.info[_LOCKS] = (txn, ids | {session_id})
+    return session_id
+
+
+def lock_session(session: Session, ss: StudySession) -> None:
+    """Serialize changes to one session: lock its row, then re-read everything loaded before.
+
+    Two concurrent requests (a double click, a retry racing the original) must not both see the
+    comparison open and both answer it. PostgreSQL locks the row until the transaction ends; on
+    SQLite a writing session already holds the database's write lock (`engine.make_session_factory`)
+    and FOR UPDATE is not rendered. A no-op when a `for_update` getter took the lock before any of
+    the session's rows were read, which spares the re-reads.
+    """
+    held = session.info.get(_LOCKS)
+    if held is not None and held[0] is session.get_transaction() and ss.id in held[1]:
+        return
+    _lock(session, select(StudySession.id).where(StudySession.id == ss.id), f"no session {ss.id}")
+    # Rows read before the lock may be stale; the lock's query flushed pending changes first.
+    session.expire_all()
 
 
 def knockout_of(block: TaskBlock, protocol: Protocol) -> Knockout:
@@ -210,6 +270,7 @@ def _require_active(ss: StudySession) -> None:
 
 def start_trial(session: Session, *, trial: Trial, actor: str) -> Trial:
     ss = trial.block.session
+    lock_session(session, ss)
     _require_active(ss)
     if trial.voided_at is not None:
         raise Conflict(f"trial {trial.id} was withdrawn by an undo")
@@ -237,7 +298,10 @@ def finish_trial(
     recording_path: str | None = None,
 ) -> Trial:
     ss = trial.block.session
+    lock_session(session, ss)
     _require_active(ss)
+    if trial.voided_at is not None:
+        raise Conflict(f"trial {trial.id} was withdrawn by an undo")
     if trial.status != "running":
         raise Conflict(f"trial {trial.id} is {trial.status}, not running")
     if trial.kind == "comparison" and (score is None or max_score is None):
@@ -271,6 +335,7 @@ def finish_trial(
 def abort_trial(session: Session, *, trial: Trial, reason: str, actor: str) -> Trial:
     """Mark a trial aborted (its data kept) and queue an identical replacement."""
     ss = trial.block.session
+    lock_session(session, ss)
     _require_active(ss)
     if trial.voided_at is not None or trial.status not in ("pending", "running"):
         raise Conflict(f"trial {trial.id} is {trial.status}; only a pending or running trial can be aborted")
@@ -305,6 +370,7 @@ def abort_trial(session: Session, *, trial: Trial, reason: str, actor: str) -> T
 def answer_comparison(session: Session, *, comparison: Comparison, answer: str, actor: str) -> Comparison:
     block = comparison.block
     ss = block.session
+    lock_session(session, ss)
     try:
         parsed = Answer(answer)
     except ValueError:
@@ -321,7 +387,8 @@ def answer_comparison(session: Session, *, comparison: Comparison, answer: str, 
     if live_comparisons(block)[-1].id != comparison.id:
         raise Conflict(f"comparison {comparison.id} is not the current comparison")
     trials = [t for t in live_trials(block) if t.comparison_id == comparison.id]
-    unfinished = [t.id for t in trials if t.status != "finished"]
+    # An aborted trial was replaced by a new one: only pending and running trials are missing.
+    unfinished = [t.id for t in trials if t.status in ("pending", "running")]
     if unfinished:
         raise Conflict(f"comparison {comparison.id} has unfinished trials {unfinished}")
     protocol = study_protocol(ss.study)
@@ -399,12 +466,22 @@ def _finish_session(session: Session, ss: StudySession, protocol: Protocol, acto
     audit.record(session, actor=actor, kind="session.finished", study_id=ss.study_id, session_id=ss.id)
 
 
-def undo_last_answer(session: Session, *, ss: StudySession, actor: str) -> Comparison:
-    """Withdraw the session's last answer: later comparisons and trials are voided, never deleted."""
+def undo_last_answer(
+    session: Session, *, ss: StudySession, actor: str, expected: int | None = None
+) -> Comparison:
+    """Withdraw the session's last answer: later comparisons and trials are voided, never deleted.
+
+    Args:
+        expected: the comparison the caller means to reopen; if another answer is the last one
+            (a double-clicked undo already withdrew it), nothing changes and Conflict is raised.
+    """
+    lock_session(session, ss)
     answered = [(b, c) for b in ss.blocks for c in live_comparisons(b) if c.answer is not None]
     if not answered:
         raise Conflict(f"session {ss.id} has no answer to undo")
     block, comparison = answered[-1]
+    if expected is not None and comparison.id != expected:
+        raise Conflict(f"the last answer of session {ss.id} is comparison {comparison.id}, not {expected}")
     now = utcnow()
     for c in live_comparisons(block):
         if c.index > comparison.index:

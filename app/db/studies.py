@@ -16,6 +16,46 @@ from app.study.protocol import Protocol, protocol_hash
 # No 0/O, 1/I/L: codes are read aloud and written on paper forms.
 _CODE_ALPHABET = "23456789ABCDEFGHJKMNPQRSTUVWXYZ"
 
+# What a stored study can hold and a live session can run; the protocol model checks the meaning.
+MAX_CONTROLLERS = 32
+MAX_TRIALS_PER_PRESENTATION = 20
+MAX_DURATION_S = 24 * 3600.0
+_TITLE_LENGTH = Study.__table__.c.title.type.length  # type: ignore[attr-defined]
+
+
+def storage_problems(protocol: Protocol) -> list[str]:
+    """Why `protocol` cannot back a study (empty when it can), each naming its field.
+
+    Seeds are BIGINT columns, titles VARCHAR, and every trial is a row created when a session starts,
+    so unbounded values would overflow a column or stall the server instead of failing cleanly.
+    """
+    problems: list[str] = []
+    if not -(2**63) <= protocol.randomization.seed < 2**63:
+        problems.append("randomization.seed: must fit in a signed 64-bit integer")
+    if len(protocol.title) > _TITLE_LENGTH:
+        problems.append(f"title: at most {_TITLE_LENGTH} characters")
+    if len(protocol.controllers) > MAX_CONTROLLERS:
+        problems.append(f"controllers: at most {MAX_CONTROLLERS}")
+    for i, task in enumerate(protocol.tasks):
+        if task.trials_per_controller_presentation > MAX_TRIALS_PER_PRESENTATION:
+            limit = MAX_TRIALS_PER_PRESENTATION
+            problems.append(f"tasks.{i}.trials_per_controller_presentation: at most {limit}")
+        for field in ("familiarization_s", "trial_s"):
+            if getattr(task, field) > MAX_DURATION_S:
+                problems.append(f"tasks.{i}.{field}: at most {MAX_DURATION_S:.0f} s")
+    problems += [f"{p}: must not contain NUL characters" for p in _paths_with_nul(protocol.model_dump())]
+    return problems
+
+
+def _paths_with_nul(value: object, path: str = "") -> list[str]:
+    if isinstance(value, str):
+        return [path] if "\x00" in value else []
+    if isinstance(value, dict):
+        return [p for k, v in value.items() for p in _paths_with_nul(v, f"{path}.{k}" if path else str(k))]
+    if isinstance(value, list | tuple):
+        return [p for i, v in enumerate(value) for p in _paths_with_nul(v, f"{path}.{i}")]
+    return []
+
 
 def create_study(
     session: Session, *, name: str, title: str | None, protocol: Protocol, actor: str, created_by: int | None

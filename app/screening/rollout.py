@@ -20,6 +20,7 @@ Decisions (spec D.3 / F.9):
 
 from __future__ import annotations
 
+import math
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -198,8 +199,18 @@ def advance(head: np.ndarray, out: np.ndarray) -> np.ndarray:
     replaying recorded changes through it drifts ~2° in 1.3 s, through this not at all.
 
     Same numbers as `direction_from_pitch_yaw(pitch_yaw(head) + out)`, written out for the hot loop
-    (tests compare the two).
+    (tests compare the two). One head (the live loop) takes plain floats: the same operations in
+    the same order (einsum sums x² + z² first, then y²), ~10x cheaper than numpy on (1, 3).
     """
+    if head.shape == (1, 3) and out.shape == (1, 2):
+        hx, hy, hz = head[0].tolist()
+        dp, dw = out[0].tolist()
+        p1 = math.atan2(hy, hz) + dp
+        w1 = math.atan2(hx, hz) + dw
+        cp1, cw1 = math.cos(p1), math.cos(w1)
+        vx, vy, vz = math.sin(w1) * cp1, math.sin(p1) * cw1, cp1 * cw1
+        n = math.sqrt((vx * vx + vz * vz) + vy * vy)
+        return np.array([[vx / n, vy / n, vz / n]])
     p = np.arctan2(head[:, 1], head[:, 2]) + out[:, 0]  # (B,)
     w = np.arctan2(head[:, 0], head[:, 2]) + out[:, 1]
     cp, cw = np.cos(p), np.cos(w)

@@ -56,20 +56,28 @@ def first_hit(
     within its bounding sphere, ahead of the eye; a lone candidate whose inscribed sphere the ray
     crosses is surely hit. Only the other frames run the exact box test.
     """
-    dd = float(direction @ direction)
+    # The broad phase in plain floats: for a handful of cubes numpy's per-call overhead is most of
+    # the cost (six cubes: ~35 µs vectorized, a few µs this way).
+    dx, dy, dz = np.asarray(direction, dtype=np.float64).tolist()
+    dd = dx * dx + dy * dy + dz * dz
     if not dd > 0.0 or not math.isfinite(dd):
         return -1
-    rel = centers - origin  # (K, 3)
-    along = rel @ direction / math.sqrt(dd)  # (K,) distance of each centre along the ray
-    off2 = np.einsum("ki,ki->k", rel, rel) - along * along  # squared distance of each centre off the ray
-    near = (off2 < _SPHERE2) & (along > -_SPHERE)
-    idx = np.flatnonzero(near)
-    if idx.size == 0:
+    ox, oy, oz = np.asarray(origin, dtype=np.float64).tolist()
+    norm = math.sqrt(dd)
+    near: list[int] = []
+    lone = False
+    for i, (cx, cy, cz) in enumerate(np.asarray(centers, dtype=np.float64).tolist()):
+        rx, ry, rz = cx - ox, cy - oy, cz - oz
+        along = (rx * dx + ry * dy + rz * dz) / norm  # distance of the centre along the ray
+        off2 = (rx * rx + ry * ry + rz * rz) - along * along  # squared distance off the ray
+        if off2 < _SPHERE2 and along > -_SPHERE:
+            near.append(i)
+            lone = off2 < HALF_SIZE * HALF_SIZE and 0.0 < along < RAY_LENGTH
+    if not near:
         return -1
-    if idx.size == 1:
-        i = int(idx[0])
-        if off2[i] < HALF_SIZE * HALF_SIZE and 0.0 < along[i] < RAY_LENGTH:
-            return i
+    if len(near) == 1 and lone:
+        return near[0]
+    idx = np.array(near)
     dist = hit_distances(origin, direction, centers[idx], None if rotations is None else rotations[idx])
     j = int(dist.argmin())
     return int(idx[j]) if math.isfinite(dist[j]) else -1

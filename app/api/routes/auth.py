@@ -4,7 +4,14 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, Request, Response, status
 
-from app.api.deps import COOKIE_NAME, CurrentExperimenter, SessionDep, SettingsDep
+from app.api.deps import (
+    COOKIE_NAME,
+    CurrentExperimenter,
+    SessionDep,
+    SettingsDep,
+    actor_of,
+    experimenter_credential,
+)
 from app.api.schemas import ExperimenterOut, LoginIn, TokenOut
 from app.db.accounts import authenticate, issue_token, revoke_token
 
@@ -29,9 +36,8 @@ def login(body: LoginIn, response: Response, db: SessionDep, settings: SettingsD
 @router.post("/logout", status_code=204)
 def logout(request: Request, response: Response, user: CurrentExperimenter, db: SessionDep) -> None:
     """Revoke the token used for this request."""
-    header = request.headers.get("authorization", "")
-    token = header.partition(" ")[2].strip() or request.cookies.get(COOKIE_NAME, "")
-    revoke_token(db, token)
+    # The same credential the request was authenticated with, never some other header's value.
+    revoke_token(db, experimenter_credential(request) or "", actor=actor_of(user))
     db.commit()
     response.delete_cookie(COOKIE_NAME)
 

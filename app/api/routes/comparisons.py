@@ -27,7 +27,10 @@ def answer(
 
     def action() -> tuple[int, ComparisonOut]:
         c = answer_comparison(
-            db, comparison=get_comparison(db, comparison_id), answer=body.answer, actor=actor_of(user)
+            db,
+            comparison=get_comparison(db, comparison_id, for_update=True),
+            answer=body.answer,
+            actor=actor_of(user),
         )
         return 200, comparison_out(c, blinded=experimenter_blinded(c.block.session))
 

@@ -14,9 +14,10 @@ from fastapi.responses import JSONResponse
 from app.analysis.summary import summarize
 from app.api.deps import CurrentExperimenter, DbId, SessionDep
 from app.api.routes.participants import require_admin
-from app.api.schemas import Code
+from app.api.schemas import Code, TaskName
 from app.db import export
-from app.db.studies import get_study
+from app.db.errors import NotFound
+from app.db.studies import get_participant, get_study, study_protocol
 
 router = APIRouter(prefix="/studies/{study_id}/export", tags=["export"])
 
@@ -84,11 +85,17 @@ def export_records(
     user: CurrentExperimenter,
     format: Annotated[Format, Query()] = Format.json,
     participant: Annotated[Code | None, Query()] = None,
-    task: Annotated[str | None, Query(max_length=64)] = None,
+    task: Annotated[TaskName | None, Query()] = None,
     include_demographics: Annotated[bool, Query()] = False,
 ) -> Response:
     """Trials, comparisons, points, normalized scores, participants (admins) or the summary."""
     study = get_study(db, study_id)
+    # A misspelt filter would otherwise look like "no data yet".
+    if participant is not None:
+        get_participant(db, participant)
+    tasks = [t.name for t in study_protocol(study).tasks]
+    if task is not None and task not in tasks:
+        raise NotFound(f"study {study.id} has no task {task!r}; its tasks: {tasks}")
     filters = {"participant": participant, "task": task}
     body: Any
     if kind is Kind.participants or include_demographics:

@@ -52,8 +52,6 @@ def create_participant(
     """Register a participant; the server assigns the pseudonymous code."""
     if (body.consent_version is None) != (body.consent_given_at is None):
         raise Invalid("consent needs both consent_version and consent_given_at")
-    if body.consent_given_at is not None and body.consent_given_at.tzinfo is None:
-        raise Invalid("consent_given_at needs a timezone (e.g. 2026-01-31T10:00:00Z)")
 
     def action() -> tuple[int, ParticipantOut]:
         p = register_participant(db, actor=actor_of(user), **body.model_dump())

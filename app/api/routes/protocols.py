@@ -8,8 +8,10 @@ from fastapi import APIRouter
 
 from app.api.deps import CurrentExperimenter, ProtocolsDep
 from app.api.schemas import ProtocolSummary, ProtocolValidateIn
+from app.api.views import blinding_problems
 from app.db.errors import NotFound
-from app.study.protocol import Protocol, parse_protocol, protocol_hash
+from app.db.studies import storage_problems
+from app.study.protocol import Protocol, ProtocolError, parse_protocol, protocol_hash
 
 router = APIRouter(prefix="/protocols", tags=["protocols"])
 
@@ -23,6 +25,28 @@ def summary(p: Protocol) -> ProtocolSummary:
         controllers=list(p.controllers),
         tasks=[t.name for t in p.tasks],
     )
+
+
+def usable_protocol(protocol: Protocol, source: str) -> Protocol:
+    """`protocol` if a study can run it: storable, and blind for the participant (else 422)."""
+    problems = storage_problems(protocol) + blinding_problems(protocol)
+    if problems:
+        raise ProtocolError(source, problems)
+    return protocol
+
+
+def uploaded_protocol(text: str, source: str) -> Protocol:
+    """Parse protocol YAML sent by a client; every way it can be wrong is a ProtocolError (422)."""
+    try:
+        protocol = parse_protocol(text, source=source)
+    except ProtocolError:
+        raise
+    except RecursionError:
+        raise ProtocolError(source, ["YAML: nested too deeply"]) from None
+    except (ValueError, TypeError) as exc:
+        # YAML tags the loader resolves itself (!!int 'x', !!timestamp 2020-13-01) or unhashable keys.
+        raise ProtocolError(source, [f"YAML: {exc}"]) from None
+    return usable_protocol(protocol, source)
 
 
 @router.get("", response_model=list[ProtocolSummary])
@@ -44,4 +68,4 @@ def read_protocol(name: str, protocols: ProtocolsDep, _user: CurrentExperimenter
 )
 def validate_protocol(body: ProtocolValidateIn, _user: CurrentExperimenter) -> ProtocolSummary:
     """Check a protocol's YAML; errors name the field or line."""
-    return summary(parse_protocol(body.yaml, source="protocol"))
+    return summary(uploaded_protocol(body.yaml, source="protocol"))

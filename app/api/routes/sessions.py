@@ -8,8 +8,8 @@ from sqlalchemy import select
 
 from app.api.deps import CurrentExperimenter, DbId, IdempotencyKey, SessionDep, actor_of
 from app.api.respond import commit_once
-from app.api.schemas import AuditOut, SessionCreate, SessionCreated, SessionOut, StepOut
-from app.api.views import session_out, step_out
+from app.api.schemas import AuditOut, SessionCreate, SessionCreated, SessionOut, StepOut, UndoIn
+from app.api.views import audit_out, experimenter_blinded, session_out, step_out
 from app.db.models import AuditEvent
 from app.db.session_flow import create_session, get_session, list_sessions, undo_last_answer
 from app.db.studies import get_participant, get_study
@@ -69,24 +69,29 @@ def undo_answer(
     request: Request,
     db: SessionDep,
     user: CurrentExperimenter,
+    body: UndoIn | None = None,
     idempotency_key: IdempotencyKey = None,
 ) -> JSONResponse:
-    """Withdraw the last preference answer (a mistaken click); audited, nothing deleted."""
+    """Withdraw the last preference answer (a mistaken click); audited, nothing deleted.
+
+    Send `comparison_id` so that a repeated click cannot withdraw the answer before it too.
+    """
 
     def action() -> tuple[int, SessionOut]:
-        ss = get_session(db, session_id)
-        undo_last_answer(db, ss=ss, actor=actor_of(user))
+        ss = get_session(db, session_id, for_update=True)
+        expected = body.comparison_id if body is not None else None
+        undo_last_answer(db, ss=ss, actor=actor_of(user), expected=expected)
         db.refresh(ss)
         return 200, session_out(ss)
 
     return commit_once(
-        db, actor=actor_of(user), key=idempotency_key, request=request, body=None, action=action
+        db, actor=actor_of(user), key=idempotency_key, request=request, body=body, action=action
     )
 
 
 @router.get("/sessions/{session_id}/audit", response_model=list[AuditOut], responses={404: {}})
 def read_audit(session_id: DbId, db: SessionDep, _user: CurrentExperimenter) -> list[AuditOut]:
-    """The session's audit trail, oldest first."""
-    get_session(db, session_id)
+    """The session's audit trail, oldest first (without controller names when the experimenter is blinded)."""
+    blinded = experimenter_blinded(get_session(db, session_id))
     events = db.scalars(select(AuditEvent).where(AuditEvent.session_id == session_id).order_by(AuditEvent.id))
-    return [AuditOut.model_validate(e) for e in events]
+    return [audit_out(e, blinded=blinded) for e in events]

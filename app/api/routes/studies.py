@@ -7,10 +7,10 @@ from fastapi.responses import JSONResponse
 
 from app.api.deps import CurrentExperimenter, DbId, IdempotencyKey, ProtocolsDep, SessionDep, actor_of
 from app.api.respond import commit_once
+from app.api.routes.protocols import uploaded_protocol, usable_protocol
 from app.api.schemas import StudyCreate, StudyDetail, StudyOut
 from app.db.errors import Invalid, NotFound
 from app.db.studies import create_study, get_study, list_studies
-from app.study.protocol import parse_protocol
 
 router = APIRouter(prefix="/studies", tags=["studies"])
 
@@ -30,9 +30,9 @@ def create_study_route(
     if body.protocol is not None:
         if body.protocol not in protocols:
             raise NotFound(f"no bundled protocol {body.protocol!r}; available: {sorted(protocols)}")
-        protocol = protocols[body.protocol]
+        protocol = usable_protocol(protocols[body.protocol], source=f"protocol {body.protocol}")
     else:
-        protocol = parse_protocol(body.protocol_yaml or "", source="protocol_yaml")
+        protocol = uploaded_protocol(body.protocol_yaml or "", source="protocol_yaml")
 
     def action() -> tuple[int, StudyDetail]:
         study = create_study(

@@ -25,7 +25,7 @@ def start(
     """Start the session's next trial (409 if it is not the next one)."""
 
     def action() -> tuple[int, TrialOut]:
-        trial = start_trial(db, trial=get_trial(db, trial_id), actor=actor_of(user))
+        trial = start_trial(db, trial=get_trial(db, trial_id, for_update=True), actor=actor_of(user))
         return 200, trial_out(trial, blinded=experimenter_blinded(trial.block.session))
 
     return commit_once(
@@ -47,7 +47,7 @@ def finish(
     def action() -> tuple[int, TrialOut]:
         trial = finish_trial(
             db,
-            trial=get_trial(db, trial_id),
+            trial=get_trial(db, trial_id, for_update=True),
             score=body.score,
             max_score=body.max_score,
             actor=actor_of(user),
@@ -71,7 +71,9 @@ def abort(
     """Abort a pending or running trial; returns the replacement trial queued in its place."""
 
     def action() -> tuple[int, TrialOut]:
-        replacement = abort_trial(db, trial=get_trial(db, trial_id), reason=body.reason, actor=actor_of(user))
+        replacement = abort_trial(
+            db, trial=get_trial(db, trial_id, for_update=True), reason=body.reason, actor=actor_of(user)
+        )
         return 200, trial_out(replacement, blinded=experimenter_blinded(replacement.block.session))
 
     return commit_once(

@@ -3,6 +3,10 @@ targets while a controller (not the participant) moves the head.
 
 It is the batch model (`Participant`) advanced one sample at a time with `own_head=False`: the same
 plan, perception delay, saccades, pursuit, vergence, VOR, noise, limits and blinks.
+
+The target history is kept incrementally (a preallocated buffer, appended to and trimmed from the
+front), so a sample costs the same whatever the history's length: each call perceives only its own
+time, from views of the buffer.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from app.gaze.synthetic.model import ParticipantParams, draw_params
 from app.gaze.synthetic.participant import Participant, Samples, perceive
 
 HISTORY_S = 0.5  # target history kept for perception (longer than any perception delay)
+_CAPACITY = 256  # history rows held before the kept ones are moved back to the buffer's start
 
 
 class OnlineParticipant:
@@ -36,8 +41,10 @@ class OnlineParticipant:
         """Start a new trial: fresh state and history, behaviour seeded with `seed`."""
         self.params = self._fixed_params or draw_params(np.random.default_rng(seed))
         self._who = Participant(self.params, seed, own_head=False, start_on_target=self._start_on_target)
-        self._t: list[float] = []
-        self._pos: list[np.ndarray] = []
+        # History rows [_lo, _n) of the buffers are the kept target states, oldest first.
+        self._hist_t = np.zeros(_CAPACITY)
+        self._hist_pos: np.ndarray | None = None  # (capacity, K, 3), sized by the first sample
+        self._lo = self._n = 0
         self.last: Samples | None = None
 
     def sample(
@@ -63,18 +70,37 @@ class OnlineParticipant:
         pos = np.asarray(targets_world, dtype=np.float64)
         if pos.ndim != 2 or pos.shape[1] != 3:
             raise ValueError(f"targets_world must be (K, 3), got {pos.shape}")
-        if self._pos and pos.shape != self._pos[-1].shape:
+        t = float(t)
+        if self._hist_pos is None:
+            self._hist_pos = np.zeros((_CAPACITY,) + pos.shape)
+        elif pos.shape != self._hist_pos.shape[1:]:
             raise ValueError("the number of targets changed within a trial; call reset()")
-        if self._t and not t > self._t[-1]:
-            raise ValueError(f"sample times must increase: {t} after {self._t[-1]}")
-        self._t.append(float(t))
-        self._pos.append(pos.copy())
-        while self._t[0] < t - HISTORY_S:
-            self._t.pop(0)
-            self._pos.pop(0)
-        now = np.array([float(t)])
-        seen = perceive(now, np.array(self._t), np.stack(self._pos), self.params.perception_delay)
+        if self._n > self._lo and not t > self._hist_t[self._n - 1]:
+            raise ValueError(f"sample times must increase: {t} after {self._hist_t[self._n - 1]}")
+        self._append(t, pos)
+        # Forget what is older than the history (at least the newest row stays).
+        hist_t, lo = self._hist_t, self._lo
+        while hist_t[lo] < t - HISTORY_S:
+            lo += 1
+        self._lo = lo
+        now = np.array([t])
+        seen = perceive(now, hist_t[lo : self._n], self._hist_pos[lo : self._n], self.params.perception_delay)
         mask = np.ones(pos.shape[0], dtype=bool) if eligible is None else np.asarray(eligible, dtype=bool)
         forward = np.asarray(head_forward, dtype=np.float64).reshape(1, 3)
         self.last = self._who.advance(now, seen, mask, forward)
         return self.last.eye_left[0].copy(), self.last.eye_right[0].copy()
+
+    def _append(self, t: float, pos: np.ndarray) -> None:
+        assert self._hist_pos is not None
+        if self._n == self._hist_t.shape[0]:  # full: move the kept rows back to the start
+            kept = self._n - self._lo
+            if kept == self._n:  # all still kept (a rate far above 500 Hz): grow instead
+                self._hist_t = np.concatenate([self._hist_t, np.zeros_like(self._hist_t)])
+                self._hist_pos = np.concatenate([self._hist_pos, np.zeros_like(self._hist_pos)])
+            else:
+                self._hist_t[:kept] = self._hist_t[self._lo : self._n]
+                self._hist_pos[:kept] = self._hist_pos[self._lo : self._n]
+                self._lo, self._n = 0, kept
+        self._hist_t[self._n] = t
+        self._hist_pos[self._n] = pos
+        self._n += 1

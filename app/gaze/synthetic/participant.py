@@ -20,6 +20,7 @@ Angles are [pitch, yaw] pairs (radians, `app.geometry.pitch_yaw` convention); ti
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +35,15 @@ from app.gaze.synthetic.model import (
     min_jerk,
     saccade_duration,
 )
-from app.geometry import direction_from_pitch_yaw, head_rotation, normalize, pitch_yaw
+from app.geometry import (
+    direction_from_pitch_yaw,
+    direction_one,
+    head_axes,
+    head_rotation,
+    normalize,
+    pitch_yaw,
+    unit_one,
+)
 
 ROW_HZ = 120.0  # the eye tracker's rate: blink lengths are counted in its rows
 WINDOW = 96  # samples per vectorized event search
@@ -95,12 +104,30 @@ def perceive(t: np.ndarray, hist_t: np.ndarray, hist_pos: np.ndarray, delay: flo
     Returns:
         (n, K, 3) perceived positions.
     """
+    if t.shape[0] == 1:
+        return _perceive_one(float(t[0]), hist_t, hist_pos, delay)
     i = np.clip(np.searchsorted(hist_t, t - delay, side="right") - 1, 0, len(hist_t) - 1)
     j = np.clip(np.searchsorted(hist_t, hist_t[i] - VELOCITY_WINDOW, side="right") - 1, 0, len(hist_t) - 1)
     span = (hist_t[i] - hist_t[j])[:, None, None]
     v = np.where(span > 0, (hist_pos[i] - hist_pos[j]) / np.where(span > 0, span, 1.0), 0.0)
     v = np.where(np.linalg.norm(v, axis=-1, keepdims=True) > MAX_SPEED, 0.0, v)
     return hist_pos[i] + v * (t - hist_t[i])[:, None, None]
+
+
+def _perceive_one(t: float, hist_t: np.ndarray, hist_pos: np.ndarray, delay: float) -> np.ndarray:
+    """`perceive` at one time (the online participant's every sample): scalar indices, the same
+    arithmetic on the two (K, 3) states it reads."""
+    last = len(hist_t) - 1
+    i = min(max(int(np.searchsorted(hist_t, t - delay, side="right")) - 1, 0), last)
+    ti = float(hist_t[i])
+    j = min(max(int(np.searchsorted(hist_t, ti - VELOCITY_WINDOW, side="right")) - 1, 0), last)
+    span = ti - float(hist_t[j])
+    pos = hist_pos[i]
+    if not span > 0:
+        return pos[None].copy()  # + 0 * (t - ti): no velocity to extrapolate with
+    v = (pos - hist_pos[j]) / span
+    v[np.sqrt(np.add.reduce(v * v, axis=-1)) > MAX_SPEED] = 0.0
+    return (pos + v * (t - ti))[None]
 
 
 class _NoiseGrid:
@@ -129,20 +156,29 @@ class _NoiseGrid:
         self.first = 0  # grid index of values[0]
         self.values = np.zeros((0, dims))
 
+    def _draw(self, need: int) -> None:
+        """Extend the grid to hold `need` values from `first` on. Short reads (the online form's
+        one sample) draw a block ahead: values depend only on their grid index, and one lfilter
+        call per block instead of per sample is most of the saving."""
+        have = self.values.shape[0]
+        if need <= have:
+            return
+        eps = self.rng.standard_normal((max(need - have, self.BLOCK), self.dims))
+        if self.a > 0:
+            new, self.zi = lfilter(self.num, self.den, eps, axis=0, zi=self.zi)
+        else:
+            new = self.sigma * eps
+        self.values = np.concatenate([self.values, new])
+
+    BLOCK = 64  # grid values drawn at least per refill
+
     def at(self, t: np.ndarray) -> np.ndarray:
         """(n, dims) values at times `t`; t[0] never precedes an earlier read's t[0]."""
         if self.sigma <= 0:
             return np.zeros((t.shape[0], self.dims))
         x = t * self.rate
         k = np.floor(x).astype(np.int64) if self.a > 0 else np.rint(x).astype(np.int64)
-        need = int(k[-1]) + 2 - self.first
-        if need > self.values.shape[0]:
-            eps = self.rng.standard_normal((need - self.values.shape[0], self.dims))
-            if self.a > 0:
-                new, self.zi = lfilter(self.num, self.den, eps, axis=0, zi=self.zi)
-            else:
-                new = self.sigma * eps
-            self.values = np.concatenate([self.values, new])
+        self._draw(int(k[-1]) + 2 - self.first)
         drop = int(k[0]) - self.first  # reads never go back: forget what lies before this one
         k = k - self.first
         if self.a > 0:
@@ -153,6 +189,25 @@ class _NoiseGrid:
         if drop > 1024:
             self.values = self.values[drop:]
             self.first += drop
+        return out
+
+    def one(self, t: float) -> list[float]:
+        """`at` for one time, as plain floats (the same interpolation, in the same order)."""
+        if self.sigma <= 0:
+            return [0.0] * self.dims
+        x = t * self.rate
+        k = math.floor(x) if self.a > 0 else round(x)  # round() is half-to-even, as np.rint
+        self._draw(k + 2 - self.first)
+        i = k - self.first
+        if self.a > 0:
+            w = x - math.floor(x)
+            lo, hi = self.values[i].tolist(), self.values[i + 1].tolist()
+            out = [lo[d] * (1.0 - w) + hi[d] * w for d in range(self.dims)]
+        else:
+            out = self.values[i].tolist()
+        if i > 1024:
+            self.values = self.values[i:]
+            self.first += i
         return out
 
 
@@ -192,6 +247,16 @@ class _Blinks:
                 self.intervals[int(self.rng.integers(2))].append((t0, t0 + n * rows))
                 self.next_dropout = t0 + n * rows + self._wait(p.dropout_rate)
 
+    def closed_one(self, t: float) -> tuple[bool, bool]:
+        """`closed` at one time."""
+        self._extend(t)
+        out = []
+        for e in (0, 1):
+            keep = [iv for iv in self.intervals[e] if iv[1] > t]
+            self.intervals[e] = keep
+            out.append(any(a <= t < b for a, b in keep))
+        return out[0], out[1]
+
     def closed(self, t: np.ndarray) -> np.ndarray:
         """(n, 2) bool: is each eye closed (or lost by the tracker) at times `t`?"""
         self._extend(float(t[-1]))
@@ -221,6 +286,11 @@ class _Move:
     def at(self, t: np.ndarray) -> np.ndarray:
         tau = (t - self.t0) / self.dur
         return (head_profile(tau) if self.head else min_jerk(tau))[:, None] * self.delta
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    """np.linalg.norm(v, axis=-1): the same sum and root, without its dispatch."""
+    return np.sqrt(np.add.reduce(v * v, axis=-1))
 
 
 def _first(mask: np.ndarray) -> int:
@@ -302,6 +372,10 @@ class Participant:
         self.origin = params.head_origin
         self.rest = params.eye_rest
         self.bias = np.asarray(params.eye_bias, dtype=np.float64).reshape(2, 2)
+        # The same, as plain floats for the one-sample renderer.
+        self._origin = tuple(self.origin.tolist())
+        self._bias = self.bias.tolist()
+        self._eye_offsets = params.eye_offsets.tolist()
         self.start_on_target = start_on_target
         self.started = False
         self.t_last = -np.inf
@@ -354,23 +428,62 @@ class Participant:
         if seen.ndim != 3 or seen.shape[2] != 3 or t.shape != seen.shape[:1] or t.shape[0] == 0:
             raise ValueError(f"need t (n,) and seen (n, K, 3) with n > 0, got {t.shape} and {seen.shape}")
         n, k = seen.shape[0], seen.shape[1]
-        if t[0] <= self.t_last or np.any(np.diff(t) <= 0):
+        if t[0] <= self.t_last or (n > 1 and np.any(np.diff(t) <= 0)):
             raise ValueError("times must increase, and start after the previous call's")
-        elig = np.broadcast_to(np.asarray(eligible, dtype=bool), (n, k))
-        rel = seen - self.origin
-        ang = pitch_yaw(rel)  # (n, K, 2)
-        dist = np.linalg.norm(rel, axis=-1)
-        prev = seen[:1] if self.last_pos is None else self.last_pos[None]
-        step = np.linalg.norm(np.diff(np.concatenate([prev, seen]), axis=0), axis=-1)  # (n, K)
-        dt = np.diff(np.concatenate([[self.last_t if self.last_pos is not None else t[0]], t]))
-        jump = step > JUMP + MAX_SPEED * dt[:, None]
-        ok = elig & (rel[..., 2] > 0.5) & (np.abs(ang).max(axis=-1) < VIEW_LIMIT) & (dist > MIN_DISTANCE)
+        elig = np.asarray(eligible, dtype=bool)
+        if n == 1 and elig.shape in ((), (k,), (1, k)):
+            ang, dist, jump, ok = self._scene_one(float(t[0]), seen[0], elig.reshape(-1))
+        else:
+            ang, dist, jump, ok = self._scene(t, seen, np.broadcast_to(elig, (n, k)))
         if not self.started:
             self._start(t[0], ang[0], dist[0], ok[0])
         gaze, head, vdist, att, choices = self._plan(t, ang, dist, jump, ok)
         self.t_last = self.last_t = float(t[-1])
         self.last_pos, self.last_ang = seen[-1].copy(), ang[-1].copy()
         return Plan(t=t, gaze=gaze, head=head, distance=vdist, attended=att, choices=choices)
+
+    def _scene(
+        self, t: np.ndarray, seen: np.ndarray, elig: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The targets as the plan uses them: directions (n, K, 2) and distances (n, K) from the
+        head origin, jumps (n, K) since the sample before, and which are eligible and in view."""
+        rel = seen - self.origin
+        ang = pitch_yaw(rel)  # (n, K, 2)
+        dist = _norm(rel)
+        # Each sample's change from the one before (the last call's for the first), as np.diff
+        # of the joined arrays computes it, without joining them.
+        moved = np.empty_like(seen)
+        np.subtract(seen[0], seen[0] if self.last_pos is None else self.last_pos, out=moved[0])
+        np.subtract(seen[1:], seen[:-1], out=moved[1:])
+        step = _norm(moved)  # (n, K)
+        dt = np.empty(t.shape[0])
+        dt[0] = t[0] - (self.last_t if self.last_pos is not None else t[0])
+        np.subtract(t[1:], t[:-1], out=dt[1:])
+        jump = step > JUMP + MAX_SPEED * dt[:, None]
+        ok = elig & (rel[..., 2] > 0.5) & (np.abs(ang).max(axis=-1) < VIEW_LIMIT) & (dist > MIN_DISTANCE)
+        return ang, dist, jump, ok
+
+    def _scene_one(
+        self, t0: float, seen: np.ndarray, elig: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`_scene` of one sample ((K, 3) seen, (K,) or (1,) eligible) in plain floats: the same
+        operations in the same order, so the same bits; ~5x cheaper for a handful of targets."""
+        ox, oy, oz = self._origin
+        prev = seen if self.last_pos is None else self.last_pos
+        reach = JUMP + MAX_SPEED * (t0 - (self.last_t if self.last_pos is not None else t0))
+        k = seen.shape[0]
+        eligible = elig.tolist() * (k if elig.shape[0] == 1 else 1)
+        ang, dist, jump, ok = [], [], [], []
+        for (x, y, z), (px, py, pz), e in zip(seen.tolist(), prev.tolist(), eligible, strict=True):
+            rx, ry, rz = x - ox, y - oy, z - oz
+            pitch, yaw = math.atan2(ry, rz), math.atan2(rx, rz)
+            d = math.sqrt(rx * rx + ry * ry + rz * rz)
+            mx, my, mz = x - px, y - py, z - pz
+            ang.append((pitch, yaw))
+            dist.append(d)
+            jump.append(math.sqrt(mx * mx + my * my + mz * mz) > reach)
+            ok.append(e and rz > 0.5 and max(abs(pitch), abs(yaw)) < VIEW_LIMIT and d > MIN_DISTANCE)
+        return np.array([ang]), np.array([dist]), np.array([jump]), np.array([ok])
 
     def checkpoint(self) -> dict[str, object]:
         """The plan state (decision stream included), to `restore` after a speculative `plan`."""
@@ -629,6 +742,8 @@ class Participant:
         p, t, n = self.p, plan.t, plan.t.shape[0]
         if (head_forward is None) == (not self.own_head):
             raise ValueError("pass head_forward exactly when the participant does not move its own head")
+        if n == 1:
+            return self._render_one(plan, head_forward)
         if head_forward is None:
             forward = direction_from_pitch_yaw(plan.head + self.wander.at(t))
         else:
@@ -662,6 +777,75 @@ class Participant:
             valid_right=~closed[:, 1],
             world_left=world[:, 0],
             world_right=world[:, 1],
+            attended=plan.attended,
+            distance=plan.distance,
+        )
+
+    def _render_one(self, plan: Plan, head_forward: np.ndarray | None) -> Samples:
+        """`render` of a one-sample plan (the online form at 90 Hz) in plain floats: numpy's
+        per-call overhead on (1, ...) arrays was ~0.6 ms a sample. The same steps in the same
+        order; sin, cos, atan2 and sqrt agree with numpy's to the bit, hypot and tanh to an ulp."""
+        p, t0 = self.p, float(plan.t[0])
+        if head_forward is None:
+            hp, hy = plan.head[0].tolist()
+            wp, wy = self.wander.one(t0)
+            fwd = direction_one(hp + wp, hy + wy)
+        else:
+            fwd = unit_one(*np.asarray(head_forward, dtype=np.float64).reshape(3).tolist())
+        axes = head_axes(*fwd)
+        right, up, f = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)) if axes is None else axes
+        gp, gy = plan.gaze[0].tolist()
+        dp, dy = self.drift.one(t0)
+        lx, ly, lz = direction_one(gp + dp, gy + dy)  # world gaze
+        dist = float(plan.distance[0])
+        ox, oy, oz = self._origin
+        px, py, pz = ox + lx * dist, oy + ly * dist, oz + lz * dist  # the point both eyes converge on
+        white = self.white.one(t0)
+        closed = self.blinks.closed_one(t0)
+        eyes, world = [], []
+        for e in (0, 1):
+            a, b, c = self._eye_offsets[e]
+            ex = ox + (right[0] * a + up[0] * b + f[0] * c)  # the eye in the world
+            ey = oy + (right[1] * a + up[1] * b + f[1] * c)
+            ez = oz + (right[2] * a + up[2] * b + f[2] * c)
+            dx, dy_, dz = unit_one(px - ex, py - ey, pz - ez)
+            hx = right[0] * dx + right[1] * dy_ + right[2] * dz  # R^T d: the VOR
+            hy_ = up[0] * dx + up[1] * dy_ + up[2] * dz
+            hz = f[0] * dx + f[1] * dy_ + f[2] * dz
+            bp, by = self._bias[e]
+            ap = math.atan2(hy_, hz) + bp + white[2 * e]
+            ay = math.atan2(hx, hz) + by + white[2 * e + 1]
+            lim_p = p.eye_range_up if ap > 0 else p.eye_range_down
+            r = math.hypot(ap / lim_p, ay / p.eye_range_yaw)
+            soft = (
+                SOFT_LIMIT + (1 - SOFT_LIMIT) * math.tanh((r - SOFT_LIMIT) / (1 - SOFT_LIMIT))
+                if r > SOFT_LIMIT
+                else r
+            )
+            scale = soft / max(r, 1e-12)
+            if closed[e]:
+                eyes.append((0.0, 0.0, 0.0))
+                world.append((0.0, 0.0, 0.0))
+                continue
+            qx, qy, qz = direction_one(ap * scale, ay * scale)
+            eyes.append((qx, qy, qz))
+            world.append(
+                (
+                    right[0] * qx + up[0] * qy + f[0] * qz,
+                    right[1] * qx + up[1] * qy + f[1] * qz,
+                    right[2] * qx + up[2] * qy + f[2] * qz,
+                )
+            )
+        return Samples(
+            t=plan.t,
+            gaze=plan.gaze,
+            head=np.array([fwd]),
+            eye_left=np.array([eyes[0]]),
+            eye_right=np.array([eyes[1]]),
+            valid_left=np.array([not closed[0]]),
+            valid_right=np.array([not closed[1]]),
+            world_left=np.array([world[0]]),
+            world_right=np.array([world[1]]),
             attended=plan.attended,
             distance=plan.distance,
         )

@@ -1,0 +1,169 @@
+"""Live sessions: one runtime per active session, each running at most one trial at a time on its
+own thread, fanning frames out to viewers and predictions out to stream subscribers."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from app.controllers.base import Controller
+from app.gaze.sources.base import GazeSource
+from app.runtime.frames import LiveFrame, Prediction
+from app.runtime.trial_loop import TrialOutcome, TrialSpec, run_trial
+
+FrameSink = Callable[[LiveFrame], None]
+PredictionSink = Callable[[Prediction], None]
+
+
+class RuntimeBusy(RuntimeError):
+    """The session already runs a trial."""
+
+
+@dataclass
+class SessionRuntime:
+    """The live side of one session: its gaze source, viewers, stream subscribers and running trial."""
+
+    session_id: int
+    source: GazeSource
+    recording_root: Path
+    speed: float = 1.0  # >1 only for simulated participants
+    frame_sinks: list[FrameSink] = field(default_factory=list)
+    idle_sinks: list[Callable[[str], None]] = field(default_factory=list)
+    on_close: list[Callable[[], None]] = field(default_factory=list)
+    _subscribers: dict[int, PredictionSink] = field(default_factory=dict)
+    _next_subscriber: int = 0
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+    _thread: threading.Thread | None = None
+    _stop: threading.Event = field(default_factory=threading.Event)
+    _stop_reason: str | None = None
+    running_trial: int | None = None
+    last_outcome: TrialOutcome | None = None
+
+    # Subscribers -----------------------------------------------------------------------------
+    def subscribe(self, sink: PredictionSink) -> int:
+        with self._lock:
+            key = self._next_subscriber
+            self._next_subscriber += 1
+            self._subscribers[key] = sink
+            return key
+
+    def unsubscribe(self, key: int) -> None:
+        with self._lock:
+            self._subscribers.pop(key, None)
+
+    def _publish(self, prediction: Prediction) -> None:
+        with self._lock:
+            sinks = list(self._subscribers.values())
+        for sink in sinks:
+            sink(prediction)
+
+    def _show(self, frame: LiveFrame) -> None:
+        for sink in self.frame_sinks:
+            sink(frame)
+
+    def _idle(self, message: str) -> None:
+        for sink in self.idle_sinks:
+            sink(message)
+
+    # Trials ----------------------------------------------------------------------------------
+    @property
+    def busy(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def start(
+        self,
+        trial_id: int,
+        spec: TrialSpec,
+        controller: Controller | None,
+        on_done: Callable[[int, TrialOutcome], None],
+    ) -> None:
+        """Run the trial on a new thread; `on_done(trial_id, outcome)` runs on that thread at the end."""
+        if self.busy:
+            raise RuntimeBusy(f"session {self.session_id} is running trial {self.running_trial}")
+        self._stop = threading.Event()
+        self._stop_reason = None
+        self.running_trial = trial_id
+
+        if self.speed != 1.0:
+            spec = replace(spec, speed=self.speed)
+
+        def work() -> None:
+            outcome = run_trial(
+                spec,
+                source=self.source,
+                controller=controller,
+                stop=self._stop,
+                recording_root=self.recording_root,
+                on_frame=self._show,
+                on_prediction=self._publish,
+            )
+            if self._stop_reason is not None and outcome.status == "aborted":
+                outcome.reason = self._stop_reason
+            self.last_outcome = outcome
+            try:
+                on_done(trial_id, outcome)
+            finally:
+                self.running_trial = None
+                self._idle("trial finished" if outcome.status == "finished" else "trial stopped")
+
+        self._thread = threading.Thread(
+            target=work, name=f"session-{self.session_id}-trial-{trial_id}", daemon=True
+        )
+        self._thread.start()
+
+    def stop(self, reason: str = "stopped by the experimenter", wait: float | None = 5.0) -> None:
+        self._stop_reason = reason
+        self._stop.set()
+        if wait and self._thread is not None:
+            self._thread.join(timeout=wait)
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until the running trial (if any) has ended and its outcome was handled."""
+        if self._thread is not None:
+            self._thread.join(timeout=timeout)
+        return not self.busy
+
+    def close(self) -> None:
+        self.stop(reason="session runtime closed")
+        self.source.close()
+        for callback in self.on_close:
+            callback()
+
+
+class RuntimeManager:
+    """All live session runtimes of this server process."""
+
+    def __init__(self) -> None:
+        self._runtimes: dict[int, SessionRuntime] = {}
+        self._lock = threading.Lock()
+
+    def get(self, session_id: int) -> SessionRuntime | None:
+        with self._lock:
+            return self._runtimes.get(session_id)
+
+    def add(self, runtime: SessionRuntime) -> SessionRuntime:
+        """Register a runtime, replacing (and closing) an idle one of the same session."""
+        with self._lock:
+            old = self._runtimes.get(runtime.session_id)
+            if old is not None and old.busy:
+                raise RuntimeBusy(f"session {runtime.session_id} is running trial {old.running_trial}")
+            self._runtimes[runtime.session_id] = runtime
+        if old is not None:
+            old.close()
+        return runtime
+
+    def remove(self, session_id: int) -> None:
+        with self._lock:
+            runtime = self._runtimes.pop(session_id, None)
+        if runtime is not None:
+            runtime.close()
+
+    def all(self) -> list[SessionRuntime]:
+        with self._lock:
+            return list(self._runtimes.values())
+
+    def shutdown(self) -> None:
+        for runtime in self.all():
+            self.remove(runtime.session_id)

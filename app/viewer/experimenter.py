@@ -1,0 +1,198 @@
+"""The experimenter's view: the scene from outside, with the head, both gaze rays and the focal point.
+
+A free camera (it starts behind and above the head), the task's cubes, a heads-up panel with the
+trial's state (the controller's name only when the frame carries one: a blinded experimenter's
+frames do not) and Start / Stop buttons. Its own ViserServer, apart from the participant's.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import viser
+
+from app.geometry import DEFAULT_HEAD_ORIGIN, head_axes
+from app.runtime.frames import LiveFrame
+from app.viewer.conversions import to_viser_points, wxyz_from_columns
+from app.viewer.cubes import SentCubes, add_task_cubes, set_task_cubes
+
+GAZE_LENGTH = 20.0  # metres of each drawn gaze ray: past the search cubes' spawn plane (z = 20)
+GAZE_COLOURS = {"left": (30, 144, 255), "right": (255, 64, 64)}  # RGB
+FOCAL_RADIUS = 0.08  # metres
+HEAD_AXES = 0.3  # metres; red = right, green = forward, blue = up (viser's x, y, z)
+FLOOR_SIZE = 80.0  # metres: covers the pursuit planes and the search spawn area
+# Initial camera, internal frame: 5 m behind and 2.5 m above the default head, looking down the task.
+CAMERA_OFFSET = np.array([0.0, 2.5, -5.0])
+CAMERA_TARGET = np.array([0.0, DEFAULT_HEAD_ORIGIN[1], 10.0])
+# The experimenter's overview is redrawn at most this often from the live loop's 90 Hz frames
+# (frames marked `skippable` in between are dropped). A frame costs this view ~1 ms of the
+# interpreter lock that every session in the process shares (viser's per-property work and its
+# send path), and an overview watched from outside reads as smooth at 30 Hz; the participant's
+# view keeps the full rate.
+DRAW_HZ = 30.0
+
+
+@dataclass
+class ExperimenterScene:
+    """Owns the experimenter's server and every handle; `show` once per tick, `idle` between trials."""
+
+    # Core.
+    server: viser.ViserServer
+    # Handles (created once).
+    cubes: viser.BatchedMeshHandle
+    head: viser.FrameHandle
+    gaze: dict[str, viser.LineSegmentsHandle]  # keyed "left", "right"
+    focal: viser.IcosphereHandle
+    hud: viser.GuiMarkdownHandle
+    start: viser.GuiButtonHandle
+    stop: viser.GuiButtonHandle
+    # Visualization settings.
+    draw_hz: float | None = DRAW_HZ  # None: draw every frame
+    # Cached visualization state: what was last sent, so a frame sends only what changed.
+    _drawn_at: float = field(init=False, default=-math.inf)
+    _sent_cubes: SentCubes = field(init=False, default_factory=SentCubes)
+    _head_position: list[float] | None = field(init=False, default=None)
+    _head_forward: list[float] | None = field(init=False, default=None)
+    _hud: str | None = field(init=False, default=None)
+
+    @staticmethod
+    def create(
+        host: str = "127.0.0.1",
+        on_start: Callable[[], None] | None = None,
+        on_stop: Callable[[], None] | None = None,
+        draw_hz: float | None = DRAW_HZ,
+    ) -> ExperimenterScene:
+        """Start a server on a free port of `host`; a missing callback leaves its button disabled.
+
+        `draw_hz` caps how often `show` draws skippable frames (None: every frame).
+        """
+        server = viser.ViserServer(host=host, port=0, verbose=False)
+        server.gui.configure_theme(show_logo=False, show_share_button=False)
+        server.initial_camera.position = to_viser_points(DEFAULT_HEAD_ORIGIN + CAMERA_OFFSET)
+        server.initial_camera.look_at = to_viser_points(CAMERA_TARGET)
+        scene = server.scene
+        scene.add_grid(
+            "/floor", FLOOR_SIZE, FLOOR_SIZE, plane="xy", cell_size=1.0, section_size=5.0, shadow_opacity=0.0
+        )
+        cubes = add_task_cubes(scene, "/targets")
+        head = scene.add_frame("/head", axes_length=HEAD_AXES, axes_radius=0.015, visible=False)
+        gaze = {
+            eye: scene.add_line_segments(
+                f"/gaze/{eye}",
+                points=np.zeros((1, 2, 3), dtype=np.float32),
+                colors=colour,
+                thickness=3.0,
+                thickness_units="screen",
+                visible=False,
+            )
+            for eye, colour in GAZE_COLOURS.items()
+        }
+        focal = scene.add_icosphere("/gaze/focal", radius=FOCAL_RADIUS, color=(255, 200, 0), visible=False)
+        hud = server.gui.add_markdown("")
+        start = server.gui.add_button("Start", disabled=on_start is None, hint="start the next trial")
+        stop = server.gui.add_button("Stop", disabled=on_stop is None, color="red", hint="abort this trial")
+        if on_start is not None:
+            start.on_click(lambda _event: on_start())
+        if on_stop is not None:
+            stop.on_click(lambda _event: on_stop())
+        return ExperimenterScene(
+            server=server,
+            cubes=cubes,
+            head=head,
+            gaze=gaze,
+            focal=focal,
+            hud=hud,
+            start=start,
+            stop=stop,
+            draw_hz=draw_hz,
+        )
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    def show(self, frame: LiveFrame) -> None:
+        """Draw one tick: cubes, head frame, the open eyes' rays, the focal point and the panel.
+
+        A skippable frame is dropped when the last draw began less than 0.8 / `draw_hz` ago: of
+        90 Hz frames every third is drawn, with room for their jitter. Other frames always draw.
+        """
+        now = time.perf_counter()
+        if frame.skippable and self.draw_hz is not None and now - self._drawn_at < 0.8 / self.draw_hz:
+            return
+        self._drawn_at = now
+        rays = {"left": frame.gaze_left, "right": frame.gaze_right}
+        eyes = frame.eye_positions.tolist()
+        with self.server.atomic():
+            set_task_cubes(self.cubes, frame.task, self._sent_cubes)
+            position = np.asarray(frame.head_position).tolist()
+            if position != self._head_position:  # the head sits at one place
+                self._head_position = position
+                self.head.position = to_viser_points(frame.head_position)
+            forward = np.asarray(frame.head_forward).tolist()
+            if forward != self._head_forward:  # and turns at the controller's steps only
+                self._head_forward = forward
+                self.head.wxyz = head_wxyz(frame.head_forward)
+            _show(self.head, True)
+            for i, (eye, direction) in enumerate(rays.items()):
+                handle = self.gaze[eye]
+                if direction is not None:
+                    (ox, oy, oz), (dx, dy, dz) = eyes[i], np.asarray(direction).tolist()
+                    far = (ox + GAZE_LENGTH * dx, oy + GAZE_LENGTH * dy, oz + GAZE_LENGTH * dz)
+                    # (1, 2, 3) in viser's frame (y and z swapped), float32 as viser stores it.
+                    handle.points = np.array([[[ox, oz, oy], [far[0], far[2], far[1]]]], dtype=np.float32)
+                _show(handle, direction is not None)
+            if frame.focal_point is not None:
+                self.focal.position = to_viser_points(frame.focal_point)
+            _show(self.focal, frame.focal_point is not None)
+            hud = _hud(frame)
+            if hud != self._hud:  # viser re-parses the markdown on every assignment
+                self._hud = hud
+                self.hud.content = hud
+        self.server.flush()
+
+    def idle(self, message: str) -> None:
+        """Between trials: only the floor, and `message` in the panel."""
+        with self.server.atomic():
+            for handle in (self.cubes, self.head, self.focal, *self.gaze.values()):
+                handle.visible = False
+            self.hud.content = self._hud = message
+        self.server.flush()
+
+    def close(self) -> None:
+        """Stop the server and free its port."""
+        self.server.stop()
+
+
+def _show(handle: viser.SceneNodeHandle, visible: bool) -> None:
+    """Set a node's visibility only when it changes: viser would drop the repeat too, but every
+    assignment to a handle runs its attribute hook first."""
+    if handle.visible != visible:
+        handle.visible = visible
+
+
+def head_wxyz(forward: np.ndarray) -> tuple[float, float, float, float]:
+    """The head frame's orientation in viser's frame, M R M for R = `head_rotation(forward)`, as a
+    quaternion (scalar first); in plain floats, once per head step."""
+    axes = head_axes(*np.asarray(forward, dtype=np.float64).tolist())
+    if axes is None:
+        return 1.0, 0.0, 0.0, 0.0
+    (rx, ry, rz), (ux, uy, uz), (fx, fy, fz) = axes
+    # M swaps y and z: column j of M R M is M times column M(j) of R (right, forward, up).
+    return wxyz_from_columns((rx, rz, ry), (fx, fz, fy), (ux, uz, uy))
+
+
+def _hud(frame: LiveFrame) -> str:
+    """The panel's markdown; a tenth of a second resolution keeps it to ~10 updates a second."""
+    lines = [
+        f"**Task** {frame.task.task}",
+        f"**Trial** {frame.kind}" + (f", label {frame.label}" if frame.label is not None else ""),
+        f"**Time left** {max(frame.time_left, 0.0):.1f} s",
+        f"**Score** {frame.task.score} / {frame.task.total}",
+        f"**Controller** {frame.controller if frame.controller is not None else 'hidden (blinded)'}",
+    ]
+    return "  \n".join(lines)

@@ -1,0 +1,130 @@
+"""Both scenes driven by a few hundred synthetic frames: handles follow the frames, ports are freed."""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import numpy as np
+from numpy.testing import assert_allclose
+from viser._messages import GuiUpdateMessage
+
+from app.geometry import head_rotation
+from app.tasks.base import TaskState
+from app.viewer.conversions import to_viser_matrices, to_viser_points, to_viser_wxyz, wxyz_from_matrix
+from app.viewer.experimenter import GAZE_LENGTH, ExperimenterScene
+from app.viewer.participant import ParticipantScene
+from tests.viewer.synthetic import frames
+from tests.viewer.wire import RawClient, wait_for
+
+N_FRAMES = 300
+
+
+def _port_is_free(port: int) -> bool:
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+        return True
+
+
+def _assert_cubes(handle, task: TaskState) -> None:  # type: ignore[no-untyped-def]
+    assert handle.visible
+    assert_allclose(handle.batched_positions, to_viser_points(task.positions), atol=1e-5)
+    assert_allclose(handle.batched_wxyzs, to_viser_wxyz(task.rotations), atol=1e-6)
+    assert_allclose(handle.batched_colors, np.clip(task.colours * 255, 0, 255).astype(np.uint8))
+
+
+def test_participant_scene_follows_frames(participant_scene: ParticipantScene) -> None:
+    with RawClient(participant_scene.port):
+        wait_for(lambda: len(participant_scene.server.get_clients()) == 1, what="the raw client")
+        for frame in frames(N_FRAMES):
+            participant_scene.show(frame)
+        _assert_cubes(participant_scene.cubes, frame.task)
+        assert len(frame.task.positions) == 6  # three targets and three distractors
+        assert not participant_scene.message.visible
+        # The client's camera sits at the virtual head, looking along its forward (viser frame).
+        (client,) = participant_scene.server.get_clients().values()
+        assert_allclose(client.camera.position, to_viser_points(frame.head_position))
+        assert_allclose(client.camera.look_at, to_viser_points(frame.head_position + frame.head_forward))
+
+        participant_scene.idle("Please rest")
+        assert not participant_scene.cubes.visible
+        assert participant_scene.message.visible and participant_scene.message.text == "Please rest"
+        assert_allclose(client.camera.look_at - client.camera.position, [0.0, 1.0, 0.0])  # straight ahead
+
+
+def test_cube_count_follows_the_task(participant_scene: ParticipantScene) -> None:
+    for frame in frames(3):
+        participant_scene.show(frame)
+    for frame in frames(3, task="linear_pursuit"):
+        participant_scene.show(frame)
+    assert participant_scene.cubes.batched_positions.shape == (1, 3)
+    _assert_cubes(participant_scene.cubes, frame.task)
+
+
+def test_experimenter_scene_follows_frames() -> None:
+    started, stopped = [], []
+    scene = ExperimenterScene.create(on_start=lambda: started.append(1), on_stop=lambda: stopped.append(1))
+    try:
+        seen_closed = seen_open = False
+        for frame in frames(N_FRAMES):
+            scene.show(frame)
+            assert scene.gaze["left"].visible == (frame.gaze_left is not None)
+            assert scene.focal.visible == (frame.focal_point is not None)
+            seen_closed |= frame.gaze_left is None
+            seen_open |= frame.gaze_left is not None
+        assert seen_closed and seen_open
+        _assert_cubes(scene.cubes, frame.task)
+        assert_allclose(scene.head.position, to_viser_points(frame.head_position))
+        expected = wxyz_from_matrix(to_viser_matrices(head_rotation(frame.head_forward)))
+        assert abs(float(np.dot(scene.head.wxyz, expected))) > 1 - 1e-9
+        ray = scene.gaze["right"].points[0]
+        assert_allclose(ray[0], to_viser_points(frame.eye_positions[1]), atol=1e-5)
+        assert_allclose(ray[1] - ray[0], GAZE_LENGTH * to_viser_points(frame.gaze_right), atol=1e-4)
+        hud = scene.hud.content
+        assert f"{frame.task.score} / {frame.task.total}" in hud
+        assert "quadrant" in hud and "label A" in hud and "rapid_search_avoidance" in hud
+        assert not scene.start.disabled and not scene.stop.disabled
+
+        for frame in frames(2, controller=None):
+            scene.show(frame)
+        assert "quadrant" not in scene.hud.content and "hidden (blinded)" in scene.hud.content
+
+        scene.idle("Waiting for trial 3")
+        assert scene.hud.content == "Waiting for trial 3"
+        assert not any(h.visible for h in (scene.cubes, scene.head, scene.focal, *scene.gaze.values()))
+    finally:
+        scene.close()
+    assert started == [] and stopped == []  # GUI callbacks run only on a click
+
+
+def test_buttons_call_their_callbacks() -> None:
+    calls: list[str] = []
+    scene = ExperimenterScene.create(
+        on_start=lambda: calls.append("start"), on_stop=lambda: calls.append("stop")
+    )
+    try:
+        with RawClient(scene.port) as client:
+            wait_for(lambda: len(scene.server.get_clients()) == 1, what="the raw client")
+            for button in (scene.start, scene.stop, scene.start):
+                client.send(GuiUpdateMessage(uuid=button._impl.uuid, updates={"value": True}))
+                time.sleep(0.05)  # one click at a time: the callbacks run on viser's thread pool
+            wait_for(lambda: len(calls) == 3, what="three clicks")
+    finally:
+        scene.close()
+    assert calls == ["start", "stop", "start"]
+
+
+def test_buttons_without_callbacks_are_disabled(experimenter_scene: ExperimenterScene) -> None:
+    assert experimenter_scene.start.disabled and experimenter_scene.stop.disabled
+
+
+def test_close_frees_the_ports() -> None:
+    participant, experimenter = ParticipantScene.create(), ExperimenterScene.create()
+    ports = participant.port, experimenter.port
+    assert ports[0] != ports[1] and not any(_port_is_free(p) for p in ports)
+    participant.close()
+    experimenter.close()
+    assert all(_port_is_free(p) for p in ports)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -140,3 +141,10 @@ def load_variant(variant: str, directory: Path = SHIPPED_DIR) -> Controller:
         available = sorted(p.stem for p in directory.glob("*.pt"))
         raise FileNotFoundError(f"no checkpoint for {variant!r} in {directory}; available: {available}")
     return load_controller(path)
+
+
+def unavailable(names: Iterable[str], directory: Path = SHIPPED_DIR) -> list[str]:
+    """The names among `names` that no checkpoint in `directory` serves (study names via study.json)."""
+    shipped = {p.stem for p in directory.glob("*.pt")}
+    variants = study_variants(directory)
+    return [name for name in names if variants.get(name, name) not in shipped]

@@ -9,6 +9,7 @@ from fastapi import APIRouter
 from app.api.deps import CurrentExperimenter, ProtocolsDep
 from app.api.schemas import ProtocolSummary, ProtocolValidateIn
 from app.api.views import blinding_problems
+from app.controllers.registry import study_variants, unavailable
 from app.db.errors import NotFound
 from app.db.studies import storage_problems
 from app.study.protocol import Protocol, ProtocolError, parse_protocol, protocol_hash
@@ -30,6 +31,10 @@ def summary(p: Protocol) -> ProtocolSummary:
 def usable_protocol(protocol: Protocol, source: str) -> Protocol:
     """`protocol` if a study can run it: storable, and blind for the participant (else 422)."""
     problems = storage_problems(protocol) + blinding_problems(protocol)
+    problems += [
+        f"controllers: {name!r} is not an available controller (shipped: {sorted(study_variants())})"
+        for name in unavailable(protocol.controllers)
+    ]
     if problems:
         raise ProtocolError(source, problems)
     return protocol

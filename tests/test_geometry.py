@@ -300,3 +300,39 @@ def test_head_rotation_of_one_vector_equals_the_batched_path() -> None:
     batched = head_rotation(v)
     single = np.stack([head_rotation(x) for x in v])
     np.testing.assert_allclose(single, batched, atol=1e-15)
+
+
+def test_single_vector_paths_equal_the_batched_ones() -> None:
+    """normalize, pitch_yaw and direction_from_pitch_yaw on one vector take plain floats: same bits."""
+    rng = np.random.default_rng(8)
+    v = rng.normal(size=(500, 3))
+    v[0], v[1], v[2] = 0.0, [1e-13, 0, 0], [0, 0, -1.0]
+    angles = rng.uniform(-1.5, 1.5, size=(500, 2))
+    for name, fn, data in (
+        ("normalize", normalize, v),
+        ("pitch_yaw", pitch_yaw, v),
+        ("direction_from_pitch_yaw", direction_from_pitch_yaw, angles),
+    ):
+        single = np.stack([fn(x) for x in data])
+        np.testing.assert_array_equal(single, fn(data), err_msg=name)
+
+
+def test_focal_point_of_one_pair_equals_the_batched_solve() -> None:
+    rng = np.random.default_rng(9)
+    n = 500
+    p_l, p_r = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    g_l, g_r = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    g_l[0] = 0.0  # a closed eye
+    g_r[1] = 2.0 * g_l[1]  # parallel rays
+    g_r[2] = g_l[2] + 1e-7  # nearly parallel: ill-conditioned, still valid
+    batched, ok = focal_point(p_l, g_l, p_r, g_r)
+    for i in range(n):
+        point, valid = focal_point(p_l[i], g_l[i], p_r[i], g_r[i])
+        assert point.shape == (3,) and valid.shape == () and bool(valid) == bool(ok[i])
+        if ok[i]:
+            scale = 1.0 + np.abs(batched[i]).max()
+            tol = 1e-6 if i == 2 else 1e-12
+            assert_allclose(point, batched[i], rtol=0, atol=tol * scale)
+        else:
+            assert np.isnan(point).all()
+    assert not ok[0] and not ok[1] and ok[2]

@@ -52,6 +52,7 @@ class ExperimenterScene:
     stop: viser.GuiButtonHandle
     # Visualization settings.
     draw_hz: float | None = DRAW_HZ  # None: draw every frame
+    clock: Callable[[], float] = field(default=time.perf_counter, repr=False)  # paces `draw_hz`
     # Cached visualization state: what was last sent, so a frame sends only what changed.
     _drawn_at: float = field(init=False, default=-math.inf)
     _sent_cubes: SentCubes = field(init=False, default_factory=SentCubes)
@@ -121,7 +122,7 @@ class ExperimenterScene:
         A skippable frame is dropped when the last draw began less than 0.8 / `draw_hz` ago: of
         90 Hz frames every third is drawn, with room for their jitter. Other frames always draw.
         """
-        now = time.perf_counter()
+        now = self.clock()
         if frame.skippable and self.draw_hz is not None and now - self._drawn_at < 0.8 / self.draw_hz:
             return
         self._drawn_at = now

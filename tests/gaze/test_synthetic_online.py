@@ -9,6 +9,7 @@ import pytest
 
 from app.gaze.synthetic.generate import draw_participant
 from app.gaze.synthetic.online import OnlineParticipant
+from app.gaze.synthetic.participant import Participant, perceive
 from app.geometry import angle_between, direction_from_pitch_yaw, head_rotation
 
 DEG = np.pi / 180.0
@@ -84,3 +85,39 @@ def test_bad_input_is_refused() -> None:
         who.sample(0.2, np.zeros((2, 3)), np.array([0.0, 0.0, 1.0]))
     with pytest.raises(ValueError, match=r"\(K, 3\)"):
         who.sample(0.3, np.zeros(3), np.array([0.0, 0.0, 1.0]))
+
+
+def test_one_sample_at_a_time_equals_the_batch_model_in_one_pass() -> None:
+    """The online form's per-sample paths (perceive, plan and render of one sample, the history
+    buffer) compute what the batch model computes for the same scene in one call."""
+    params = draw_participant(1, 2)
+    n = 900  # 10 s at 90 Hz, slightly irregular like a live loop's clock
+    t = np.cumsum(np.random.default_rng(1).uniform(0.9, 1.1, n) / 90.0)
+    phase = t[:, None] + np.array([0.0, 1.3, 2.6])
+    targets = params.head_origin + np.stack(
+        [6.0 * np.sin(phase), 3.0 * np.cos(0.7 * phase), 12.0 + 0.0 * phase], axis=-1
+    )  # (n, 3, 3): three targets moving in view
+    targets[450:, 1] += 5.0  # one of them jumps (a respawn)
+    eligible = np.array([True, True, False])
+    heads = _sweeping_head(n)
+    who = OnlineParticipant(params, seed=9)
+    eyes = np.array(
+        [np.concatenate(who.sample(t[i], targets[i], heads[i], eligible=eligible)) for i in range(n)]
+    )
+    batch = Participant(params, 9, own_head=False).advance(
+        t, perceive(t, t, targets, params.perception_delay), eligible, heads
+    )
+    np.testing.assert_allclose(eyes, np.hstack([batch.eye_left, batch.eye_right]), rtol=0, atol=1e-12)
+    assert (eyes[:, :3] == 0).all(axis=1).any() or params.blink_rate == 0  # blinks came through
+    assert len(set(batch.attended.tolist())) > 2  # it looked around, the decisions were exercised
+
+
+def test_perceiving_one_time_equals_perceiving_many() -> None:
+    rng = np.random.default_rng(2)
+    hist_t = np.cumsum(rng.uniform(0.005, 0.015, 200))
+    hist_pos = np.cumsum(rng.normal(scale=0.05, size=(200, 4, 3)), axis=0)
+    hist_pos[120:, 2] += 3.0  # a jump: its apparent speed is no velocity to extrapolate
+    queries = np.concatenate([[hist_t[0] - 0.5, hist_t[0]], rng.uniform(hist_t[0], hist_t[-1] + 0.2, 300)])
+    many = perceive(queries, hist_t, hist_pos, 0.1)
+    one = np.concatenate([perceive(q[None], hist_t, hist_pos, 0.1) for q in queries])
+    np.testing.assert_array_equal(one, many)

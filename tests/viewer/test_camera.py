@@ -5,6 +5,7 @@ from __future__ import annotations
 import msgspec
 import numpy as np
 import pytest
+import viser
 from numpy.testing import assert_allclose
 
 from app.viewer import camera as camera_module
@@ -24,12 +25,22 @@ def _look_ats(client: RawClient) -> list[tuple[float, ...]]:
     return out
 
 
+def _wait_until_pointed(scene: ParticipantScene, *clients: viser.ClientHandle) -> None:
+    """The scene points a new client's camera from viser's thread pool: let that land first."""
+
+    def pointed() -> bool:
+        return all(np.allclose(c.camera.look_at, scene.look_at) for c in clients)
+
+    wait_for(pointed, what="the connect callbacks")
+
+
 def test_fast_path_equals_the_public_setters(participant_scene: ParticipantScene) -> None:
     assert camera_module._FAST, "written for the pinned viser version"
     server = participant_scene.server
     with RawClient(participant_scene.port) as fast_wire, RawClient(participant_scene.port) as public_wire:
         wait_for(lambda: len(server.get_clients()) == 2, what="two raw clients")
         fast, public = server.get_clients().values()
+        _wait_until_pointed(participant_scene, fast, public)
         eye = np.array([0.2, -0.1, 1.35])
         rng = np.random.default_rng(0)
         targets = eye + rng.normal(size=(200, 3))
@@ -61,6 +72,7 @@ def test_a_moving_eye_and_bad_input_take_the_public_setters(participant_scene: P
     with RawClient(participant_scene.port):
         wait_for(lambda: len(server.get_clients()) == 1, what="the raw client")
         (client,) = server.get_clients().values()
+        _wait_until_pointed(participant_scene, client)
         aim_camera(client, np.array([1.0, 2.0, 1.35]), np.array([1.0, 3.0, 1.35]))
         assert_allclose(client.camera.position, [1.0, 2.0, 1.35])
         assert_allclose(client.camera.look_at, [1.0, 3.0, 1.35])

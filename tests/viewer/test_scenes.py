@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import socket
 import time
+from dataclasses import replace
 
 import numpy as np
 from numpy.testing import assert_allclose
@@ -128,3 +129,39 @@ def test_close_frees_the_ports() -> None:
     participant.close()
     experimenter.close()
     assert all(_port_is_free(p) for p in ports)
+
+
+def test_cubes_send_rotations_and_colours_only_when_they_change(participant_scene: ParticipantScene) -> None:
+    sent: list[str] = []
+    handle = participant_scene.cubes
+    queue = handle._queue_update
+    handle._queue_update = lambda name, value: (sent.append(name), queue(name, value))  # type: ignore[method-assign]
+    rotations = colours = None
+    expected = {"batched_positions": 0, "batched_wxyzs": 0, "batched_colors": 0}
+    for frame in frames(N_FRAMES):
+        participant_scene.show(frame)
+        expected["batched_positions"] += 1
+        expected["batched_wxyzs"] += rotations is None or not np.array_equal(rotations, frame.task.rotations)
+        c8 = np.clip(frame.task.colours * 255, 0, 255).astype(np.uint8)
+        expected["batched_colors"] += colours is None or not np.array_equal(colours, c8)
+        rotations, colours = frame.task.rotations, c8
+        _assert_cubes(handle, frame.task)
+    assert {name: sent.count(name) for name in expected} == expected
+    assert 0 < expected["batched_wxyzs"] < N_FRAMES / 10  # respawns only
+    assert expected["batched_colors"] < N_FRAMES
+
+
+def test_experimenter_draws_skippable_frames_at_its_rate(experimenter_scene: ExperimenterScene) -> None:
+    now = [0.0]
+    experimenter_scene.clock = lambda: now[0]
+    server = experimenter_scene.server
+    flush, flushes = server.flush, []
+    server.flush = lambda: (flushes.append(1), flush())  # type: ignore[method-assign]
+    drawn = []
+    for i, frame in enumerate(frames(90)):  # one second of 90 Hz frames, a little jittery
+        now[0] = i / 90 + (0.002 if i % 2 else 0.0)
+        before = len(flushes)
+        experimenter_scene.show(replace(frame, skippable=i < 89))
+        drawn.append(len(flushes) > before)
+    assert sum(drawn) == 31 and drawn[-1]  # every third frame (30 Hz), and the trial's last frame
+    _assert_cubes(experimenter_scene.cubes, frame.task)

@@ -262,7 +262,7 @@ MIN_JERK_PEAK = 1.875  # peak / mean velocity of the minimum-jerk profile
 
 def min_jerk(tau: np.ndarray) -> np.ndarray:
     """Minimum-jerk position profile s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ on τ clipped to [0, 1] (Flash & Hogan 1985)."""
-    t = np.clip(tau, 0.0, 1.0)
+    t = np.minimum(np.maximum(tau, 0.0), 1.0)  # np.clip's numbers, at half its call overhead
     return t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
 
 
@@ -275,7 +275,7 @@ def head_profile(tau: np.ndarray) -> np.ndarray:
     1 − e^(−x)(1 + x) with x = 4τ (second-order head plant, Zangemeister & Stark 1981), scaled to
     reach exactly 1 at τ = HEAD_TAIL (99.7% of the way). The long low-speed tail is why real heads
     are rarely still."""
-    x = _HEAD_RATE * np.clip(tau, 0.0, HEAD_TAIL)
+    x = _HEAD_RATE * np.minimum(np.maximum(tau, 0.0), HEAD_TAIL)
     end = _HEAD_RATE * HEAD_TAIL
     return (1.0 - np.exp(-x) * (1.0 + x)) / (1.0 - np.exp(-end) * (1.0 + end))
 

@@ -122,12 +122,16 @@ def _perceive_one(t: float, hist_t: np.ndarray, hist_pos: np.ndarray, delay: flo
     ti = float(hist_t[i])
     j = min(max(int(np.searchsorted(hist_t, ti - VELOCITY_WINDOW, side="right")) - 1, 0), last)
     span = ti - float(hist_t[j])
-    pos = hist_pos[i]
     if not span > 0:
-        return pos[None].copy()  # + 0 * (t - ti): no velocity to extrapolate with
-    v = (pos - hist_pos[j]) / span
-    v[np.sqrt(np.add.reduce(v * v, axis=-1)) > MAX_SPEED] = 0.0
-    return (pos + v * (t - ti))[None]
+        return hist_pos[i][None].copy()  # + 0 * (t - ti): no velocity to extrapolate with
+    ahead = t - ti
+    out = []
+    for (x, y, z), (x0, y0, z0) in zip(hist_pos[i].tolist(), hist_pos[j].tolist(), strict=True):
+        vx, vy, vz = (x - x0) / span, (y - y0) / span, (z - z0) / span
+        if math.sqrt(vx * vx + vy * vy + vz * vz) > MAX_SPEED:
+            vx = vy = vz = 0.0  # a jump (respawn), not motion to extrapolate
+        out.append((x + vx * ahead, y + vy * ahead, z + vz * ahead))
+    return np.array([out])
 
 
 class _NoiseGrid:
@@ -139,6 +143,8 @@ class _NoiseGrid:
     Values depend only on the time read, never on how reads were chunked or repeated (draws happen
     in grid order from the grid's own generator), so a speculative chunk can be re-read later.
     """
+
+    BLOCK = 64  # grid values drawn at least per refill (see `_draw`)
 
     def __init__(
         self, rng: np.random.Generator, dims: int, sigma: float, tau: float, rate: float, order: int = 1
@@ -169,8 +175,6 @@ class _NoiseGrid:
         else:
             new = self.sigma * eps
         self.values = np.concatenate([self.values, new])
-
-    BLOCK = 64  # grid values drawn at least per refill
 
     def at(self, t: np.ndarray) -> np.ndarray:
         """(n, dims) values at times `t`; t[0] never precedes an earlier read's t[0]."""
@@ -295,6 +299,8 @@ def _norm(v: np.ndarray) -> np.ndarray:
 
 def _first(mask: np.ndarray) -> int:
     """Index of the first True, or len(mask) if none."""
+    if mask.shape[0] == 1:  # the online form's one-sample windows
+        return 0 if mask[0] else 1
     return int(np.argmax(mask)) if mask.any() else mask.shape[0]
 
 
@@ -804,6 +810,10 @@ class Participant:
         closed = self.blinks.closed_one(t0)
         eyes, world = [], []
         for e in (0, 1):
+            if closed[e]:  # exact zeros, in the head and in the world
+                eyes.append((0.0, 0.0, 0.0))
+                world.append((0.0, 0.0, 0.0))
+                continue
             a, b, c = self._eye_offsets[e]
             ex = ox + (right[0] * a + up[0] * b + f[0] * c)  # the eye in the world
             ey = oy + (right[1] * a + up[1] * b + f[1] * c)
@@ -823,10 +833,6 @@ class Participant:
                 else r
             )
             scale = soft / max(r, 1e-12)
-            if closed[e]:
-                eyes.append((0.0, 0.0, 0.0))
-                world.append((0.0, 0.0, 0.0))
-                continue
             qx, qy, qz = direction_one(ap * scale, ay * scale)
             eyes.append((qx, qy, qz))
             world.append(

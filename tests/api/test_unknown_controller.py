@@ -20,4 +20,7 @@ def test_unknown_controller_gets_422_naming_it(client, auth) -> None:  # type: i
     assert r.status_code == 422
     assert "'teleport' is not an available controller" in r.text
     ok = PROTOCOL.replace("teleport", "lstm-h16")  # any shipped variant is fine
-    assert client.post("/api/v1/studies", json={"name": "u2", "protocol_yaml": ok}, headers=auth).status_code == 201
+    assert (
+        client.post("/api/v1/studies", json={"name": "u2", "protocol_yaml": ok}, headers=auth).status_code
+        == 201
+    )

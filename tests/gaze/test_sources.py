@@ -70,6 +70,7 @@ def test_lsl_source_marks_closed_eyes_and_unmirrors_x() -> None:
     outlet = _outlet(name, 6)
     source = LslGazeSource(name=name, mirrored_x=True)
     try:
+
         def push_until(pred):  # type: ignore[no-untyped-def]
             for _ in range(500):
                 outlet.push_sample([0.0, 0.0, 0.0, 0.3, 0.0, 0.95])

@@ -18,7 +18,9 @@ def test_funnel_shows_sim_results_and_study_points(client, db_url) -> None:  # t
     layers = r.json()["layers"]
     assert layers["sim"]["mlp"]["variant"] == "mlp-h16_16"
     assert layers["sim"]["mlp"]["status"] == "passed"
-    assert layers["sim"]["quadrant"]["status"] == "rejected" and "median" in layers["sim"]["quadrant"]["reason"]
+    assert (
+        layers["sim"]["quadrant"]["status"] == "rejected" and "median" in layers["sim"]["quadrant"]["reason"]
+    )
     assert set(layers["exo"]) == {"quadrant", "vector", "mlp"}
     assert sum(v["points"] for v in layers["exo"].values()) == 1.0
     assert layers["vr"] == {}

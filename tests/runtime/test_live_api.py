@@ -10,6 +10,7 @@ import uuid
 import numpy as np
 import pylsl
 import pytest
+from starlette.websockets import WebSocketDisconnect
 
 from app.gaze.raw import load_raw_trial
 from tests.utils.study import login, make_experimenter, register, start_session
@@ -29,8 +30,11 @@ randomization: {seed: 7}
 
 
 def _study(client, auth) -> dict:  # type: ignore[no-untyped-def]
-    r = client.post("/api/v1/studies", json={"name": f"live-{uuid.uuid4().hex[:6]}", "protocol_yaml": SHORT_PROTOCOL},
-                    headers=auth)
+    r = client.post(
+        "/api/v1/studies",
+        json={"name": f"live-{uuid.uuid4().hex[:6]}", "protocol_yaml": SHORT_PROTOCOL},
+        headers=auth,
+    )
     assert r.status_code == 201, r.text
     return r.json()
 
@@ -55,8 +59,11 @@ def _run_session_live(client, auth, session_id: int) -> list[dict]:  # type: ign
             step = _wait_not_running(client, auth, session_id)
             finished.append(r.json())
         else:
-            r = client.post(f"/api/v1/comparisons/{step['comparison']['id']}/answer", json={"answer": "none"},
-                            headers=auth)
+            r = client.post(
+                f"/api/v1/comparisons/{step['comparison']['id']}/answer",
+                json={"answer": "none"},
+                headers=auth,
+            )
             assert r.status_code == 200, r.text
             step = client.get(f"/api/v1/sessions/{session_id}/next", headers=auth).json()
     return finished
@@ -67,8 +74,11 @@ def test_replayed_recording_runs_a_session_live(client, db_url) -> None:  # type
     auth = login(client)
     study = _study(client, auth)
     session = start_session(client, auth, study["id"], register(client, auth))
-    r = client.post(f"/api/v1/sessions/{session['id']}/live",
-                    json={"source": "replay", "path": "Users/UserNarayani_RapidMovement_0.txt"}, headers=auth)
+    r = client.post(
+        f"/api/v1/sessions/{session['id']}/live",
+        json={"source": "replay", "path": "Users/UserNarayani_RapidMovement_0.txt"},
+        headers=auth,
+    )
     assert r.status_code == 200, r.text
     trials = _run_session_live(client, auth, session["id"])
     assert len(trials) == 3  # familiarization + two comparison trials
@@ -94,14 +104,22 @@ def test_bad_live_requests_get_reasons(client, db_url) -> None:  # type: ignore[
     trial_id = session["next"]["trial"]["id"]
     r = client.post(f"/api/v1/trials/{trial_id}/run", headers=auth)
     assert r.status_code == 409 and "no live runtime" in r.json()["detail"]
-    r = client.post(f"/api/v1/sessions/{sid}/live", json={"source": "replay", "path": "../../etc/passwd"}, headers=auth)
+    r = client.post(
+        f"/api/v1/sessions/{sid}/live", json={"source": "replay", "path": "../../etc/passwd"}, headers=auth
+    )
     assert r.status_code == 422
-    r = client.post(f"/api/v1/sessions/{sid}/live", json={"source": "lsl", "name": "nothing-here", "timeout": 0.2},
-                    headers=auth)
+    r = client.post(
+        f"/api/v1/sessions/{sid}/live",
+        json={"source": "lsl", "name": "nothing-here", "timeout": 0.2},
+        headers=auth,
+    )
     assert r.status_code == 422  # unknown option
     assert client.get(f"/api/v1/sessions/{sid}/live", headers=auth).status_code == 404
     bad = {"Authorization": "Bearer not-a-token"}
-    assert client.post(f"/api/v1/sessions/{sid}/live", json={"source": "websocket"}, headers=bad).status_code == 401
+    assert (
+        client.post(f"/api/v1/sessions/{sid}/live", json={"source": "websocket"}, headers=bad).status_code
+        == 401
+    )
 
 
 def test_lsl_outlet_feeds_a_trial_end_to_end_with_predictions_on_the_stream(client, db_url) -> None:  # type: ignore[no-untyped-def]
@@ -170,6 +188,6 @@ def test_participant_token_gets_only_blinded_stream_fields(client, db_url) -> No
         assert set(message) == {"t", "head"}
         ingest.send_json({"gaze": [1, 2]})
         assert "error" in ingest.receive_json()
-    with pytest.raises(Exception):
+    with pytest.raises(WebSocketDisconnect):
         with client.websocket_connect(f"/api/v1/sessions/{sid}/stream?token=wrong") as ws:
             ws.receive_json()

@@ -26,23 +26,34 @@ def test_simulated_participant_runs_the_paper_vr_protocol(tmp_path: Path) -> Non
         study = create_study(client, auth, "vr_four_tasks")
         session = start_session(client, auth, study["id"], register(client, auth))
         sid = session["id"]
-        r = client.post(f"/api/v1/sessions/{sid}/live", json={"source": "simulated", "seed": 4, "speed": 100},
-                        headers=auth)
+        r = client.post(
+            f"/api/v1/sessions/{sid}/live",
+            json={"source": "simulated", "seed": 4, "speed": 100},
+            headers=auth,
+        )
         assert r.status_code == 200, r.text
         step = client.get(f"/api/v1/sessions/{sid}/next", headers=auth).json()
         ran = 0
         while step["kind"] != "finished":
             if step["kind"] == "trial":
-                assert client.post(f"/api/v1/trials/{step['trial']['id']}/run", headers=auth).status_code == 202
+                assert (
+                    client.post(f"/api/v1/trials/{step['trial']['id']}/run", headers=auth).status_code == 202
+                )
                 deadline = time.monotonic() + 120
-                while client.get(f"/api/v1/sessions/{sid}/live", headers=auth).json()["running_trial"] is not None:
+                while (
+                    client.get(f"/api/v1/sessions/{sid}/live", headers=auth).json()["running_trial"]
+                    is not None
+                ):
                     assert time.monotonic() < deadline, "trial did not end"
                     time.sleep(0.05)
                 ran += 1
             else:
                 answer = ("first", "second", "none")[step["comparison"]["index"] % 3]
-                r = client.post(f"/api/v1/comparisons/{step['comparison']['id']}/answer", json={"answer": answer},
-                                headers=auth)
+                r = client.post(
+                    f"/api/v1/comparisons/{step['comparison']['id']}/answer",
+                    json={"answer": answer},
+                    headers=auth,
+                )
                 assert r.status_code == 200, r.text
             step = client.get(f"/api/v1/sessions/{sid}/next", headers=auth).json()
         assert ran == 4 * 7

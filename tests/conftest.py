@@ -6,6 +6,7 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -22,6 +23,16 @@ def recordings_dir() -> Path:
             pytest.fail(message)
         pytest.skip(message)
     return path
+
+
+@pytest.fixture(scope="session")
+def browser() -> Iterator[Any]:
+    """One headless Chromium (Debian's, through Playwright) for the whole run: Playwright's sync API
+    allows one instance at a time, so every browser test shares this one."""
+    from tests.viewer.browser import chromium
+
+    with chromium() as launched:
+        yield launched
 
 
 # ------------------------------------------------------------------------------------ databases

@@ -2,50 +2,95 @@
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from typing import Any
 
 from fastapi import FastAPI
 
+from app.api.live import VIEWER_ACTOR, start_next_trial
 from app.api.routes.pages import set_viewer_lookup
 from app.db.models import StudySession
 from app.gaze.sources.base import GazeSource
 from app.runtime.fanout import LatestWorker
-from app.runtime.frames import LiveFrame
+from app.runtime.frames import ExoFrame, LiveFrame
 from app.runtime.manager import RuntimeManager, SessionRuntime
 from app.runtime.sources import make_source
-from app.viewer.experimenter import ExperimenterScene
+from app.tasks.symbol_wall import wall_layout
+from app.viewer.brace_scene import BraceScene
+from app.viewer.experimenter import ExperimenterScene, StartCallback
 from app.viewer.participant import ParticipantScene
 
 
 def attach_scenes(
-    runtime: SessionRuntime, host: str, *, after_show: Callable[[str, LiveFrame], None] | None = None
+    runtime: SessionRuntime,
+    host: str,
+    *,
+    on_start: StartCallback | None = None,
+    after_show: Callable[[str, LiveFrame], None] | None = None,
 ) -> dict[str, int]:
     """Start the session's participant and experimenter scenes and feed them every frame.
 
     Each scene draws on its own thread from the newest frame, so the 90 Hz loop never waits on a
-    viewer. `after_show(role, frame)` runs after a scene drew a frame (the bench times it).
+    viewer; the idle screen goes through the same thread, so it is never overdrawn by a trial's
+    last frame. `on_start` is the experimenter view's Start (None: disabled); `after_show(role,
+    frame)` runs after a scene drew a frame (the bench times it).
     """
     scenes = {
         "participant": ParticipantScene.create(host),
-        "experimenter": ExperimenterScene.create(host, on_stop=lambda: runtime.stop()),
+        "experimenter": ExperimenterScene.create(host, on_start=on_start, on_stop=lambda: runtime.stop()),
     }
     for role, scene in scenes.items():
-
-        def show(frame: LiveFrame, scene: Any = scene, role: str = role) -> None:
-            scene.show(frame)
-            if after_show is not None:
-                after_show(role, frame)
-
-        worker: LatestWorker[LiveFrame] = LatestWorker(show, name=f"viewer-{runtime.session_id}-{role}")
-        runtime.frame_sinks.append(worker.submit)
-        runtime.idle_sinks.append(scene.idle)
-        runtime.on_close.extend([worker.close, scene.close])
+        _feed(runtime, role, scene, after_show)
     return {role: scene.port for role, scene in scenes.items()}
 
 
+def attach_brace_scene(
+    runtime: SessionRuntime, host: str, *, on_start: StartCallback | None = None
+) -> dict[str, int]:
+    """Start an exo session's experimenter scene (the brace at its measured pose, its limits, the
+    gaze on the wall; Found and EMERGENCY STOP) and feed it every frame, as `attach_scenes` does.
+    The participant wears the brace: there is no participant scene."""
+    brace = runtime.brace
+    assert brace is not None, "an exo session's runtime has its brace"
+    scene = BraceScene.create(
+        host,
+        brace.geometry,
+        wall_layout(0),  # every trial's wall has the same grid; the panel names the request
+        on_estop=lambda: runtime.estop(VIEWER_ACTOR),
+        on_found=runtime.found,
+        on_start=on_start,
+        on_stop=lambda: runtime.stop(),
+        limits=brace.limits,
+    )
+    _feed(runtime, "experimenter", scene, None)
+    return {"experimenter": scene.port}
+
+
+def _feed(
+    runtime: SessionRuntime, role: str, scene: Any, after_show: Callable[[str, Any], None] | None
+) -> None:
+    """Hand the runtime's frames and idle messages to `scene` on a thread of its own (newest first)."""
+
+    def show(item: LiveFrame | ExoFrame | str) -> None:
+        if isinstance(item, str):
+            scene.idle(item)
+            return
+        scene.show(item)
+        if after_show is not None:
+            after_show(role, item)
+
+    worker: LatestWorker[LiveFrame | ExoFrame | str] = LatestWorker(
+        show, name=f"viewer-{runtime.session_id}-{role}"
+    )
+    runtime.frame_sinks.append(worker.submit)
+    runtime.idle_sinks.append(worker.submit)
+    runtime.on_close.extend([worker.close, scene.close])
+
+
 def install_live(app: FastAPI, *, viewers: bool = True) -> None:
-    """Give the app a runtime manager, a source factory and, per live session, its two viewers."""
+    """Give the app a runtime manager, a source factory and, per live session, its viewers (VR: the
+    participant's and the experimenter's; exo: the experimenter's brace view)."""
     settings = app.state.settings
     app.state.runtimes = RuntimeManager()
     app.state.viewer_ports = {}
@@ -56,8 +101,27 @@ def install_live(app: FastAPI, *, viewers: bool = True) -> None:
     def attach_viewers(runtime: SessionRuntime, ss: StudySession) -> None:
         if not viewers:
             return
-        app.state.viewer_ports[ss.id] = attach_scenes(runtime, settings.HOST)
-        runtime.on_close.append(lambda: app.state.viewer_ports.pop(ss.id, None))
+
+        starting = threading.Lock()  # a double click starts one trial and explains the second
+
+        def start() -> str | None:
+            if not starting.acquire(blocking=False):
+                return "A trial is being started."
+            try:
+                return start_next_trial(app.state.write_session_factory, runtime=runtime, actor=VIEWER_ACTOR)
+            finally:
+                starting.release()
+
+        attach = attach_brace_scene if runtime.brace is not None else attach_scenes
+        ports = attach(runtime, settings.HOST, on_start=start)
+        app.state.viewer_ports[ss.id] = ports
+
+        def forget_ports() -> None:
+            # A replaced runtime closes after its successor attached: leave the successor's ports.
+            if app.state.viewer_ports.get(ss.id) is ports:
+                del app.state.viewer_ports[ss.id]
+
+        runtime.on_close.append(forget_ports)
 
     app.state.source_factory = source_factory
     app.state.attach_viewers = attach_viewers

@@ -15,8 +15,10 @@ from sqlalchemy.exc import DataError, IntegrityError
 
 from app.api.live_state import install_live
 from app.api.routes import (
+    analysis,
     auth,
     comparisons,
+    exo,
     exports,
     funnel,
     live,
@@ -74,6 +76,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         participant_view,
         live,
         funnel,
+        exo,
+        analysis,
     ):
         app.include_router(module.router, prefix=API_PREFIX)
 

@@ -202,6 +202,7 @@ class ParticipantView(BaseModel):
     step: Literal["familiarization", "trial", "answer", "finished"]
     label: str | None = None
     duration_s: float | None = None
+    time_left_s: float | None = None  # while a trial runs: from its start, so a reloaded page agrees
     labels: list[str] | None = None
     tasks_done: int
     tasks_total: int

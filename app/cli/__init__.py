@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from app.cli import bench, data, db, screen, serve, train, user
+from app.cli import bench, brace, data, db, report, screen, serve, train, user
 
 cli = typer.Typer(
     no_args_is_help=True, add_completion=False, help="neckstudy: gaze-driven neck-exoskeleton studies"
@@ -16,6 +16,8 @@ cli.add_typer(data.app, name="data")
 cli.command("train")(train.train)
 cli.command("screen")(screen.screen)
 cli.command("bench")(bench.bench)
+cli.add_typer(brace.app, name="brace")
+cli.command("report")(report.report)
 
 
 def main() -> None:

@@ -19,6 +19,8 @@ SECTIONS: dict[str, str] = {
     "rollout": "app.bench.rollout",
     "live_step": "app.bench.live_step",
     "live": "app.bench.live",
+    "fk": "app.bench.brace_fk",
+    "exo": "app.bench.exo",
 }
 
 

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import logging
 import secrets
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 import uvicorn
+from fastapi import FastAPI
 from sqlalchemy import select
 
 from app.config import Settings, get_settings
@@ -15,6 +17,9 @@ from app.db.engine import make_engine, make_session_factory
 from app.db.migrate import upgrade
 from app.db.models import Experimenter
 from app.study.protocol import ProtocolError
+
+if TYPE_CHECKING:
+    from app.api.demo import DemoSeeder
 
 
 def ensure_first_account(settings: Settings) -> str | None:
@@ -41,13 +46,26 @@ def ensure_first_account(settings: Settings) -> str | None:
 def serve(
     host: Annotated[str | None, typer.Option(help="bind address (default NECKSTUDY_HOST, 127.0.0.1)")] = None,
     port: Annotated[int | None, typer.Option(help="HTTP port (default NECKSTUDY_PORT, 8000)")] = None,
+    demo: Annotated[
+        bool,
+        typer.Option(
+            "--demo",
+            help="first look: seed a simulated VR study (30 participants) and exo study (12), run live in"
+            " the background, on a database of their own (neckstudy-demo.db unless NECKSTUDY_DATABASE_URL"
+            " is set); the next --demo start resumes it",
+        ),
+    ] = False,
+    demo_participants: Annotated[
+        int | None, typer.Option(min=1, max=1000, hidden=True, help="shrink the demo (tests)")
+    ] = None,
 ) -> None:
     """Run the study server on the configured database (a SQLite file by default)."""
     settings = get_settings()
+    if demo:
+        from app.api.demo import demo_settings
+
+        settings = demo_settings(settings)
     upgrade(settings.DATABASE_URL)
-    password = ensure_first_account(settings)
-    if password is not None:
-        typer.echo(f"created account 'admin', password {password} (also in {settings.DATA_DIR})", err=True)
     from app.api.main import create_app  # after migrating: the app reads the schema it expects
 
     try:
@@ -55,4 +73,41 @@ def serve(
     except ProtocolError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
-    uvicorn.run(app, host=host or settings.HOST, port=port or settings.PORT, log_level="info")
+    seeder = _prepare_demo(app, demo_participants) if demo else None  # refused before any write
+    password = ensure_first_account(settings)
+    if password is not None:
+        typer.echo(f"created account 'admin', password {password} (also in {settings.DATA_DIR})", err=True)
+    host, port = host or settings.HOST, port or settings.PORT
+    if seeder is not None:
+        _install_demo(app, seeder, settings, f"http://{host}:{port}/", first_start=password is not None)
+    uvicorn.run(app, host=host, port=port, log_level="info")
+
+
+def _prepare_demo(app: FastAPI, participants: int | None) -> DemoSeeder:
+    """Create what is missing of the demo's studies and participants, or exit if the database is a lab's."""
+    from app.api.demo import DemoRefused, DemoSeeder, demo_plan, prepare
+
+    plan = demo_plan(participants)
+    try:
+        study_ids = prepare(app.state.write_session_factory, app.state.protocols, plan)
+    except DemoRefused as exc:
+        typer.echo(f"error: --demo: {exc}", err=True)
+        raise typer.Exit(2) from None
+    return DemoSeeder(app, plan, study_ids)
+
+
+def _install_demo(
+    app: FastAPI, seeder: DemoSeeder, settings: Settings, url: str, *, first_start: bool
+) -> None:
+    """Seed from the server's start, progress in the log; say where to sign in."""
+    from app.api.demo import install_demo
+
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("%(levelname)s:     %(message)s"))
+    logger = logging.getLogger("neckstudy")
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+    install_demo(app, seeder)
+    password = settings.DATA_DIR / "initial-admin-password.txt"
+    where = "the password above" if first_start else f"the password printed on its first start ({password})"
+    typer.echo(f"demo: the dashboard is at {url}; sign in as 'admin' with {where}", err=True)

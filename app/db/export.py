@@ -7,8 +7,18 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.db.models import Comparison, NormalizedScore, Participant, Point, StudySession, TaskBlock
-from app.db.studies import consents_of, demographics_of
+from app.db.models import (
+    Comparison,
+    NormalizedScore,
+    Participant,
+    Point,
+    SafetyEvent,
+    Study,
+    StudySession,
+    TaskBlock,
+    Trial,
+)
+from app.db.studies import consents_of, demographics_of, study_protocol
 
 Row = dict[str, Any]
 
@@ -143,6 +153,44 @@ def normalized_scores(
     ]
 
 
+def safety_events(
+    session: Session, study_id: int, *, participant: str | None = None, task: str | None = None
+) -> list[Row]:
+    """Every safety event of the study's trials, with the trial it happened in."""
+    query = (
+        select(SafetyEvent, Trial, TaskBlock, StudySession, Participant)
+        .join(Trial, SafetyEvent.trial_id == Trial.id)
+        .join(TaskBlock, Trial.block_id == TaskBlock.id)
+        .join(StudySession, TaskBlock.session_id == StudySession.id)
+        .join(Participant, StudySession.participant_id == Participant.id)
+        .where(StudySession.study_id == study_id)
+        .order_by(
+            StudySession.id, TaskBlock.position, Trial.sequence, Trial.id, SafetyEvent.t, SafetyEvent.id
+        )
+    )
+    if participant is not None:
+        query = query.where(Participant.code == participant)
+    if task is not None:
+        query = query.where(TaskBlock.task == task)
+    return [
+        {
+            "participant": p.code,
+            "session_id": ss.id,
+            "task": block.task,
+            "block": block.position,
+            "trial_id": trial.id,
+            "trial_kind": trial.kind,
+            "controller": trial.controller,
+            "label": trial.label,
+            "t": e.t,
+            "kind": e.kind,
+            "detail": e.detail,
+            "at": e.at,
+        }
+        for e, trial, block, ss, p in session.execute(query).all()
+    ]
+
+
 def participants(session: Session, study_id: int, *, participant: str | None = None) -> list[Row]:
     """Identifying rows: only for callers allowed to see demographics."""
     query = (
@@ -169,3 +217,21 @@ def participants(session: Session, study_id: int, *, participant: str | None = N
             }
         )
     return rows
+
+
+def analysis_payload(session: Session, study: Study) -> dict[str, Any]:
+    """A study and its de-identified rows, as `app.analysis.records.StudyRecords.from_export` reads them."""
+    protocol = study_protocol(study)
+    return {
+        "study": {
+            "id": study.id,
+            "name": study.name,
+            "layer": study.layer,
+            "controllers": list(protocol.controllers),
+            "tasks": [t.name for t in protocol.tasks],
+        },
+        "trials": trials(session, study.id),
+        "comparisons": comparisons(session, study.id),
+        "points": points(session, study.id),
+        "normalized_scores": normalized_scores(session, study.id),
+    }

@@ -1,5 +1,5 @@
-"""Typed SQLAlchemy 2 tables: studies, participants, sessions, blocks, comparisons, trials, points,
-accounts, audit events and idempotency records."""
+"""Typed SQLAlchemy 2 tables: studies, participants, sessions, blocks, comparisons, trials, safety
+events, points, accounts, audit events and idempotency records."""
 
 from __future__ import annotations
 
@@ -237,6 +237,19 @@ class Trial(Base):
     voided_at: Mapped[datetime | None]
 
     block: Mapped[TaskBlock] = relationship(back_populates="trials")
+
+
+class SafetyEvent(Base):
+    """An intervention of the brace's safety layer in a trial (envelope, watchdog, emergency stop)."""
+
+    __tablename__ = "safety_events"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    trial_id: Mapped[int] = mapped_column(ForeignKey("trials.id", ondelete="CASCADE"), index=True)
+    t: Mapped[float] = mapped_column(Float)  # seconds since the trial started (the loop's clock)
+    kind: Mapped[str] = mapped_column(String(32))  # app.brace.watchdog.SafetyEvent.kind
+    detail: Mapped[str] = mapped_column(Text)
+    at: Mapped[datetime] = mapped_column(default=utcnow)  # when it was stored
 
 
 class Point(Base):

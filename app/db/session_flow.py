@@ -318,7 +318,8 @@ def finish_trial(
     trial.status = "finished"
     trial.score, trial.max_score = score, max_score
     trial.finished_at = utcnow()
-    trial.recording_path = recording_path
+    if recording_path is not None:  # a score entered over REST keeps the live loop's recording
+        trial.recording_path = recording_path
     audit.record(
         session,
         actor=actor,

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from app.tasks.base import TaskState
+
+if TYPE_CHECKING:  # the exo layer's types, for annotations only: the VR path imports none of it
+    from app.brace.envelope import SafetyEvent
+    from app.tasks.symbol_wall import WallLayout, WallState
 
 
 @dataclass(frozen=True)
@@ -51,3 +56,26 @@ class LiveFrame:
     # True when a newer frame follows within a tick, so a viewer that draws at a lower rate may
     # skip this one. The live loop marks every frame but a trial's last.
     skippable: bool = False
+
+
+@dataclass(frozen=True)
+class ExoFrame:
+    """Everything the exo experimenter view draws for one tick of the brace loop."""
+
+    t: float  # task time, s
+    time_left: float  # s
+    pose: np.ndarray  # (3,) measured head angles (flexion, rotation, roll), rad
+    actuators: np.ndarray  # (3,) measured actuator angles, rad
+    command: np.ndarray  # (3,) safe head angle rates sent this tick, rad/s
+    head_position: np.ndarray  # (3,) world, m
+    head_forward: np.ndarray  # (3,) world unit vector
+    gaze_origin: np.ndarray  # (3,)
+    gaze_dir: np.ndarray | None  # (3,) world unit vector, None when the eyes are closed
+    wall: WallState
+    label: str | None  # blinded label "A"/"B"
+    controller: str | None  # None when the experimenter is blinded
+    kind: str  # "familiarization" | "comparison"
+    stopped: bool  # the watchdog/e-stop holds the brace
+    events: tuple[SafetyEvent, ...]  # events raised this tick (usually empty)
+    sample_time: float | None  # the gaze sample's timestamp (for latency)
+    layout: WallLayout | None = None  # this trial's wall arrangement (each trial has its own)

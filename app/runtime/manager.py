@@ -1,5 +1,6 @@
 """Live sessions: one runtime per active session, each running at most one trial at a time on its
-own thread, fanning frames out to viewers and predictions out to stream subscribers."""
+own thread, fanning frames out to viewers and predictions out to stream subscribers. An exo session's
+runtime also owns its brace (device, stream) and takes the emergency stop and the found button."""
 
 from __future__ import annotations
 
@@ -10,10 +11,11 @@ from pathlib import Path
 
 from app.controllers.base import Controller
 from app.gaze.sources.base import GazeSource
-from app.runtime.frames import LiveFrame, Prediction
+from app.runtime.exo_loop import Brace, BraceControl, ExoOutcome, ExoTrialSpec, run_exo_trial
+from app.runtime.frames import ExoFrame, LiveFrame, Prediction
 from app.runtime.trial_loop import TrialOutcome, TrialSpec, run_trial
 
-FrameSink = Callable[[LiveFrame], None]
+FrameSink = Callable[[LiveFrame], None] | Callable[[ExoFrame], None]
 PredictionSink = Callable[[Prediction], None]
 
 
@@ -29,6 +31,7 @@ class SessionRuntime:
     source: GazeSource
     recording_root: Path
     speed: float = 1.0  # >1 only for simulated participants
+    brace: Brace | None = None  # exo sessions: the connected brace, its models and its LSL stream
     frame_sinks: list[FrameSink] = field(default_factory=list)
     idle_sinks: list[Callable[[str], None]] = field(default_factory=list)
     on_close: list[Callable[[], None]] = field(default_factory=list)
@@ -38,8 +41,9 @@ class SessionRuntime:
     _thread: threading.Thread | None = None
     _stop: threading.Event = field(default_factory=threading.Event)
     _stop_reason: str | None = None
+    _control: BraceControl = field(default_factory=BraceControl)
     running_trial: int | None = None
-    last_outcome: TrialOutcome | None = None
+    last_outcome: TrialOutcome | ExoOutcome | None = None
 
     # Subscribers -----------------------------------------------------------------------------
     def subscribe(self, sink: PredictionSink) -> int:
@@ -59,9 +63,9 @@ class SessionRuntime:
         for sink in sinks:
             sink(prediction)
 
-    def _show(self, frame: LiveFrame) -> None:
+    def _show(self, frame: LiveFrame | ExoFrame) -> None:
         for sink in self.frame_sinks:
-            sink(frame)
+            sink(frame)  # type: ignore[arg-type]  # a session's sinks take its layer's frames
 
     def _idle(self, message: str) -> None:
         for sink in self.idle_sinks:
@@ -75,22 +79,41 @@ class SessionRuntime:
     def start(
         self,
         trial_id: int,
-        spec: TrialSpec,
+        spec: TrialSpec | ExoTrialSpec,
         controller: Controller | None,
-        on_done: Callable[[int, TrialOutcome], None],
+        on_done: Callable[[int, TrialOutcome], None] | Callable[[int, ExoOutcome], None],
     ) -> None:
-        """Run the trial on a new thread; `on_done(trial_id, outcome)` runs on that thread at the end."""
+        """Run the trial on a new thread; `on_done(trial_id, outcome)` runs on that thread at the end.
+
+        An `ExoTrialSpec` runs the brace loop on the session's device; a `TrialSpec` the VR loop.
+        """
         if self.busy:
             raise RuntimeBusy(f"session {self.session_id} is running trial {self.running_trial}")
+        if isinstance(spec, ExoTrialSpec) and self.brace is None:
+            raise ValueError(f"session {self.session_id} has no brace device for an exo trial")
         self._stop = threading.Event()
         self._stop_reason = None
+        self._control = BraceControl()
         self.running_trial = trial_id
 
         if self.speed != 1.0:
             spec = replace(spec, speed=self.speed)
 
-        def work() -> None:
-            outcome = run_trial(
+        def run() -> TrialOutcome | ExoOutcome:
+            if isinstance(spec, ExoTrialSpec):
+                assert self.brace is not None
+                return run_exo_trial(
+                    spec,
+                    source=self.source,
+                    controller=controller,
+                    brace=self.brace,
+                    stop=self._stop,
+                    recording_root=self.recording_root,
+                    control=self._control,
+                    on_frame=self._show,
+                    on_prediction=self._publish,
+                )
+            return run_trial(
                 spec,
                 source=self.source,
                 controller=controller,
@@ -99,11 +122,14 @@ class SessionRuntime:
                 on_frame=self._show,
                 on_prediction=self._publish,
             )
+
+        def work() -> None:
+            outcome = run()
             if self._stop_reason is not None and outcome.status == "aborted":
                 outcome.reason = self._stop_reason
             self.last_outcome = outcome
             try:
-                on_done(trial_id, outcome)
+                on_done(trial_id, outcome)  # type: ignore[arg-type]  # the outcome of the spec's loop
             finally:
                 self.running_trial = None
                 self._idle("trial finished" if outcome.status == "finished" else "trial stopped")
@@ -119,6 +145,29 @@ class SessionRuntime:
         if wait and self._thread is not None:
             self._thread.join(timeout=wait)
 
+    def estop(self, who: str) -> None:
+        """Stop the brace now, from any thread: zero velocity at once, and the running trial (if any)
+        holds it, logs the stop and ends aborted."""
+        self._control.estop(who, None if self.brace is None else self.brace.device)
+
+    def found(self) -> int | None:
+        """The experimenter's "found" button: the running exo trial's found count after this find, or
+        None when no exo trial runs."""
+        return self._control.found() if self.busy else None
+
+    @property
+    def found_count(self) -> int | None:
+        """Symbols found in the running exo trial, else in the last one (None: no exo trial yet)."""
+        running = self._control.found_count()
+        if running is not None:
+            return running
+        return self.last_outcome.found if isinstance(self.last_outcome, ExoOutcome) else None
+
+    @property
+    def request_text(self) -> str | None:
+        """The running exo trial's request ("green X"), for the experimenter to read aloud."""
+        return self._control.request_text()
+
     def wait(self, timeout: float | None = None) -> bool:
         """Block until the running trial (if any) has ended and its outcome was handled."""
         if self._thread is not None:
@@ -128,6 +177,8 @@ class SessionRuntime:
     def close(self) -> None:
         self.stop(reason="session runtime closed")
         self.source.close()
+        if self.brace is not None:
+            self.brace.close()
         for callback in self.on_close:
             callback()
 

@@ -12,8 +12,9 @@ from app.gaze.sources.neon import CameraIntrinsics, NeonGazeSource
 from app.gaze.sources.push import PushedGazeSource
 from app.gaze.sources.replay import ReplaySource
 from app.gaze.sources.simulated import SimulatedParticipantSource
+from app.gaze.sources.simulated_wall import SimulatedWallSearcher
 
-SOURCE_KINDS = ("simulated", "replay", "lsl", "neon", "websocket")
+SOURCE_KINDS = ("simulated", "simulated_wall", "replay", "lsl", "neon", "websocket")
 
 
 class SourceConfigError(ValueError):
@@ -24,6 +25,8 @@ def make_source(kind: str, options: dict[str, Any], *, recordings_dir: Path) -> 
     """A started gaze source. Replay paths are resolved inside `recordings_dir` only."""
     if kind == "simulated":
         return SimulatedParticipantSource(seed=int(options.get("seed") or 0))
+    if kind == "simulated_wall":  # the exo layer's simulated participant, searching the symbol wall
+        return SimulatedWallSearcher(seed=int(options.get("seed") or 0))
     if kind == "replay":
         root = recordings_dir.resolve()
         path = (root / str(options["path"])).resolve()

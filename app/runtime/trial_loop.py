@@ -21,7 +21,7 @@ import numpy as np
 
 from app.controllers.base import Controller
 from app.gaze.filters import EmaFilter
-from app.gaze.sources.base import GazeSource
+from app.gaze.sources.base import GazeSample, GazeSource
 from app.geometry import DEFAULT_EYE_OFFSETS, DEFAULT_HEAD_ORIGIN, focal_point, head_axes, normalize, unit_one
 from app.runtime.frames import LiveFrame, Prediction
 from app.runtime.pacing import Pacer
@@ -120,6 +120,24 @@ def gaze_in_world(
     return np.array(pos), np.array(world), gaze_origin, gaze_dir
 
 
+def paced(hz: float, speed: float, stop: threading.Event) -> Pacer:
+    """The pacer of a loop at `hz` task rate run `speed` times faster than real time.
+
+    Sped-up simulations catch up on late ticks instead of skipping them: no person is waiting.
+    """
+    return Pacer(hz * speed, stop=stop, late_fraction=0.5 if speed == 1.0 else float("inf"))
+
+
+def read_gaze(
+    sample: GazeSample | None, ema: EmaFilter
+) -> tuple[np.ndarray, np.ndarray, tuple[bool, bool], np.ndarray]:
+    """A tick's gaze: the sample's raw eye-in-head directions (3,) each, their validity and the
+    filtered pair (2, 3); straight ahead with closed eyes before the first sample."""
+    if sample is None:
+        return STRAIGHT_AHEAD, STRAIGHT_AHEAD, (False, False), np.tile(STRAIGHT_AHEAD, (2, 1))
+    return sample.eye_left, sample.eye_right, (sample.valid_left, sample.valid_right), ema(sample)
+
+
 def run_trial(
     spec: TrialSpec,
     *,
@@ -147,8 +165,7 @@ def run_trial(
         capacity=n_ticks,
         cubes=len(task.kinds),
     )
-    # Sped-up simulations catch up on late ticks instead of skipping them: no person is waiting.
-    pacer = Pacer(TASK_HZ * spec.speed, stop=stop, late_fraction=0.5 if spec.speed == 1.0 else float("inf"))
+    pacer = paced(TASK_HZ, spec.speed, stop)
     head = STRAIGHT_AHEAD.copy()
     origin = DEFAULT_HEAD_ORIGIN
     obs = np.zeros((1, 9))
@@ -171,14 +188,7 @@ def run_trial(
             if now - last_new > spec.lost_after_s:
                 status, reason = "aborted", f"gaze source lost: no sample for {now - last_new:.2f} s"
                 break
-            if sample is None:
-                eye_left = eye_right = STRAIGHT_AHEAD
-                valid = (False, False)
-                filtered = np.tile(STRAIGHT_AHEAD, (2, 1))
-            else:
-                eye_left, eye_right = sample.eye_left, sample.eye_right
-                valid = (sample.valid_left, sample.valid_right)
-                filtered = ema(sample)
+            eye_left, eye_right, valid, filtered = read_gaze(sample, ema)
             if controller is not None:
                 if tick % every == 0:
                     obs[0, :6] = filtered.reshape(6)

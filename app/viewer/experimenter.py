@@ -3,6 +3,10 @@
 A free camera (it starts behind and above the head), the task's cubes, a heads-up panel with the
 trial's state (the controller's name only when the frame carries one: a blinded experimenter's
 frames do not) and Start / Stop buttons. Its own ViserServer, apart from the participant's.
+
+The buttons only call what the interface layer gives them (the scene knows no database): Start
+returns a message when it started nothing, which the panel shows. Frames mean a trial runs, `idle`
+that none does; the buttons follow: Start is enabled between trials, Stop during one.
 """
 
 from __future__ import annotations
@@ -34,6 +38,9 @@ CAMERA_TARGET = np.array([0.0, DEFAULT_HEAD_ORIGIN[1], 10.0])
 # send path), and an overview watched from outside reads as smooth at 30 Hz; the participant's
 # view keeps the full rate.
 DRAW_HZ = 30.0
+IDLE = "No trial running."  # the panel before the first trial
+
+StartCallback = Callable[[], str | None]  # starts the next trial; returns why it did not, or None
 
 
 @dataclass
@@ -50,6 +57,10 @@ class ExperimenterScene:
     hud: viser.GuiMarkdownHandle
     start: viser.GuiButtonHandle
     stop: viser.GuiButtonHandle
+    notice: viser.GuiMarkdownHandle  # under the buttons: why Start started nothing
+    # Controls (None: the button stays disabled).
+    on_start: StartCallback | None = None
+    on_stop: Callable[[], None] | None = None
     # Visualization settings.
     draw_hz: float | None = DRAW_HZ  # None: draw every frame
     clock: Callable[[], float] = field(default=time.perf_counter, repr=False)  # paces `draw_hz`
@@ -59,17 +70,23 @@ class ExperimenterScene:
     _head_position: list[float] | None = field(init=False, default=None)
     _head_forward: list[float] | None = field(init=False, default=None)
     _hud: str | None = field(init=False, default=None)
+    _running: bool = field(init=False, default=False)
 
     @staticmethod
     def create(
         host: str = "127.0.0.1",
-        on_start: Callable[[], None] | None = None,
+        on_start: StartCallback | None = None,
         on_stop: Callable[[], None] | None = None,
         draw_hz: float | None = DRAW_HZ,
     ) -> ExperimenterScene:
         """Start a server on a free port of `host`; a missing callback leaves its button disabled.
 
-        `draw_hz` caps how often `show` draws skippable frames (None: every frame).
+        Args:
+            host: the interface to bind.
+            on_start: starts the session's next trial; returns a message for the panel when there
+                is nothing to start (None when a trial started). Runs on viser's thread pool.
+            on_stop: stops the running trial.
+            draw_hz: caps how often `show` draws skippable frames (None: every frame).
         """
         server = viser.ViserServer(host=host, port=0, verbose=False)
         server.gui.configure_theme(show_logo=False, show_share_button=False)
@@ -93,14 +110,11 @@ class ExperimenterScene:
             for eye, colour in GAZE_COLOURS.items()
         }
         focal = scene.add_icosphere("/gaze/focal", radius=FOCAL_RADIUS, color=(255, 200, 0), visible=False)
-        hud = server.gui.add_markdown("")
+        hud = server.gui.add_markdown(IDLE)
         start = server.gui.add_button("Start", disabled=on_start is None, hint="start the next trial")
-        stop = server.gui.add_button("Stop", disabled=on_stop is None, color="red", hint="abort this trial")
-        if on_start is not None:
-            start.on_click(lambda _event: on_start())
-        if on_stop is not None:
-            stop.on_click(lambda _event: on_stop())
-        return ExperimenterScene(
+        stop = server.gui.add_button("Stop", disabled=True, color="red", hint="abort this trial")
+        notice = server.gui.add_markdown("")
+        scene = ExperimenterScene(
             server=server,
             cubes=cubes,
             head=head,
@@ -109,8 +123,14 @@ class ExperimenterScene:
             hud=hud,
             start=start,
             stop=stop,
+            notice=notice,
+            on_start=on_start,
+            on_stop=on_stop,
             draw_hz=draw_hz,
         )
+        start.on_click(lambda _event: scene._start_clicked())
+        stop.on_click(lambda _event: scene._stop_clicked())
+        return scene
 
     @property
     def port(self) -> int:
@@ -129,6 +149,7 @@ class ExperimenterScene:
         rays = {"left": frame.gaze_left, "right": frame.gaze_right}
         eyes = frame.eye_positions.tolist()
         with self.server.atomic():
+            self._set_running(True)
             set_task_cubes(self.cubes, frame.task, self._sent_cubes)
             position = np.asarray(frame.head_position).tolist()
             if position != self._head_position:  # the head sits at one place
@@ -147,9 +168,10 @@ class ExperimenterScene:
                     # (1, 2, 3) in viser's frame (y and z swapped), float32 as viser stores it.
                     handle.points = np.array([[[ox, oz, oy], [far[0], far[2], far[1]]]], dtype=np.float32)
                 _show(handle, direction is not None)
-            if frame.focal_point is not None:
-                self.focal.position = to_viser_points(frame.focal_point)
-            _show(self.focal, frame.focal_point is not None)
+            focal = _in_front(frame.focal_point, frame.head_position, frame.head_forward)
+            if focal is not None:
+                self.focal.position = to_viser_points(focal)
+            _show(self.focal, focal is not None)
             hud = _hud(frame)
             if hud != self._hud:  # viser re-parses the markdown on every assignment
                 self._hud = hud
@@ -159,14 +181,39 @@ class ExperimenterScene:
     def idle(self, message: str) -> None:
         """Between trials: only the floor, and `message` in the panel."""
         with self.server.atomic():
+            self._set_running(False)
             for handle in (self.cubes, self.head, self.focal, *self.gaze.values()):
                 handle.visible = False
             self.hud.content = self._hud = message
         self.server.flush()
 
+    def say(self, message: str) -> None:
+        """Show `message` under the buttons ("" clears it)."""
+        if self.notice.content != message:
+            self.notice.content = message
+            self.server.flush()
+
     def close(self) -> None:
         """Stop the server and free its port."""
         self.server.stop()
+
+    def _set_running(self, running: bool) -> None:
+        """Enable Start between trials and Stop during one; a new trial clears the last notice."""
+        if running == self._running:
+            return
+        self._running = running
+        self.start.disabled = running or self.on_start is None
+        self.stop.disabled = not running or self.on_stop is None
+        if running and self.notice.content:
+            self.notice.content = ""
+
+    def _start_clicked(self) -> None:
+        if self.on_start is not None:
+            self.say(self.on_start() or "")
+
+    def _stop_clicked(self) -> None:
+        if self.on_stop is not None:
+            self.on_stop()
 
 
 def _show(handle: viser.SceneNodeHandle, visible: bool) -> None:
@@ -174,6 +221,14 @@ def _show(handle: viser.SceneNodeHandle, visible: bool) -> None:
     assignment to a handle runs its attribute hook first."""
     if handle.visible != visible:
         handle.visible = visible
+
+
+def _in_front(point: np.ndarray | None, head: np.ndarray, forward: np.ndarray) -> np.ndarray | None:
+    """The focal point if it lies ahead of the head: diverging rays meet behind the eyes, where
+    nothing is looked at (the recordings' focal points are filtered the same way)."""
+    if point is None or float(np.dot(np.asarray(point) - head, forward)) <= 0.0:
+        return None
+    return point
 
 
 def head_wxyz(forward: np.ndarray) -> tuple[float, float, float, float]:
@@ -187,6 +242,12 @@ def head_wxyz(forward: np.ndarray) -> tuple[float, float, float, float]:
     return wxyz_from_columns((rx, rz, ry), (fx, fz, fy), (ux, uz, uy))
 
 
+def _controller(frame: LiveFrame) -> str:
+    if frame.controller is not None:
+        return frame.controller
+    return "none (familiarization)" if frame.kind == "familiarization" else "hidden (blinded)"
+
+
 def _hud(frame: LiveFrame) -> str:
     """The panel's markdown; a tenth of a second resolution keeps it to ~10 updates a second."""
     lines = [
@@ -194,6 +255,6 @@ def _hud(frame: LiveFrame) -> str:
         f"**Trial** {frame.kind}" + (f", label {frame.label}" if frame.label is not None else ""),
         f"**Time left** {max(frame.time_left, 0.0):.1f} s",
         f"**Score** {frame.task.score} / {frame.task.total}",
-        f"**Controller** {frame.controller if frame.controller is not None else 'hidden (blinded)'}",
+        f"**Controller** {_controller(frame)}",
     ]
     return "  \n".join(lines)

@@ -35,7 +35,11 @@ def snapshot(client: httpx.Client, auth: dict[str, str], session: dict) -> tuple
     )
     full = client.get(f"{API}/sessions/{session['id']}", headers=auth)
     assert view.status_code == full.status_code == 200
-    return next_step(client, auth, session["id"]), view.json(), full.json()
+    shown = view.json()
+    # The countdown runs on the wall clock: it must survive the restart, but not stand still.
+    time_left = shown.pop("time_left_s")
+    assert time_left is None or 0.0 <= time_left <= shown["duration_s"]
+    return next_step(client, auth, session["id"]), shown, full.json()
 
 
 @pytest.mark.slow

@@ -21,6 +21,17 @@ from tests.utils.study import (
 )
 
 PROTOCOLS = Path(PROJECT_ROOT) / "study_protocols"
+PARTICIPANT_VIEW_FIELDS = {
+    "status",
+    "task",
+    "step",
+    "label",
+    "duration_s",
+    "time_left_s",
+    "labels",
+    "tasks_done",
+    "tasks_total",
+}
 
 
 def participant_bodies(client, token: str, *, every_form: bool = False) -> list[str]:  # type: ignore[no-untyped-def]
@@ -62,7 +73,12 @@ def test_nothing_a_participant_can_read_names_a_controller(client, auth, protoco
 
     run_session(client, auth, session["id"], random.Random(11), on_step=scan, max_score=20)
     # What the participant saw: waiting/running trials with their label and time, then the labels to choose.
+    # A new field is a new thing the participant learns: it must be added here, after a look at it.
+    assert all(set(v) == PARTICIPANT_VIEW_FIELDS for v in seen)
     assert {v["status"] for v in seen} == {"waiting", "running", "answer", "finished"}
+    running = [v for v in seen if v["status"] == "running"]
+    assert all(0 < v["time_left_s"] <= v["duration_s"] for v in running)  # counted from the stored start
+    assert all(v["time_left_s"] is None for v in seen if v["status"] != "running")
     assert {v["label"] for v in seen if v["step"] == "trial"} == {"A", "B"}
     assert all(v["labels"] in (["A", "B"], ["B", "A"]) for v in seen if v["step"] == "answer")
     assert seen[-1]["tasks_done"] == seen[-1]["tasks_total"]

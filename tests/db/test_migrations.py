@@ -16,7 +16,7 @@ from app.db.studies import create_study, register_participant
 from app.study.protocol import load_protocol
 from tests.utils.cli import invoke
 
-HEAD = "0002"
+HEAD = "0003"
 
 
 def schema_diffs(url: str) -> list:  # type: ignore[type-arg]
@@ -97,6 +97,45 @@ def test_the_live_comparison_index_migrates_stored_sessions(empty_url: str) -> N
     with pytest.raises(IntegrityError), engine.begin() as conn:
         conn.execute(text(copy + " WHERE voided_at IS NULL"))
     engine.dispose()
+
+
+def test_safety_events_migrate_up_and_down_beside_stored_trials(empty_url: str) -> None:
+    assert invoke(["db", "upgrade", "0002"], database_url=empty_url).exit_code == 0
+    engine = make_engine(empty_url)
+    with make_session_factory(engine)() as session:
+        study = create_study(
+            session,
+            name="exo",
+            title=None,
+            protocol=load_protocol(PROJECT_ROOT / "study_protocols" / "exo_symbol_wall.yaml"),
+            actor="test",
+            created_by=None,
+        )
+        ss, _token = create_session(
+            session, study=study, participant=register_participant(session, actor="test"), actor="test"
+        )
+        session.commit()
+        trial_id = ss.blocks[0].trials[0].id
+    assert "safety_events" not in tables(empty_url)
+    assert invoke(["db", "upgrade"], database_url=empty_url).exit_code == 0
+    insert = (
+        "INSERT INTO safety_events (trial_id, t, kind, detail, at)"
+        " VALUES (:trial, 1.5, 'estop', 'x', CURRENT_TIMESTAMP)"
+    )
+    with engine.begin() as conn:
+        conn.execute(text(insert), {"trial": trial_id})
+    # Deleting a trial takes its events with it (ON DELETE CASCADE on both back ends).
+    with engine.begin() as conn:
+        conn.execute(text("DELETE FROM trials WHERE id = :trial"), {"trial": trial_id})
+        assert conn.execute(text("SELECT COUNT(*) FROM safety_events")).scalar() == 0
+    with pytest.raises(IntegrityError), engine.begin() as conn:
+        conn.execute(text(insert), {"trial": 999999})
+    engine.dispose()
+
+    assert invoke(["db", "downgrade", "0002"], database_url=empty_url).exit_code == 0
+    assert "safety_events" not in tables(empty_url) and "trials" in tables(empty_url)
+    assert invoke(["db", "upgrade"], database_url=empty_url).exit_code == 0
+    assert schema_diffs(empty_url) == []
 
 
 def test_bad_revisions_and_unreachable_databases_get_a_message(empty_url: str, tmp_path) -> None:  # type: ignore[no-untyped-def]

@@ -23,7 +23,8 @@ def test_advancing_one_head_equals_the_batched_step() -> None:
     heads = _unit(rng, 300)
     outs = rng.normal(scale=0.05, size=(300, 2))
     single = np.concatenate([advance(heads[i : i + 1], outs[i : i + 1]) for i in range(300)])
-    assert_array_equal(single, advance(heads, outs))
+    # Equal up to rounding: numpy's vectorised (SIMD) trig may differ from its scalar path in the last bit.
+    assert_allclose(single, advance(heads, outs), rtol=0, atol=1e-14)
 
 
 def _ema_reference(alpha: float, samples: list[GazeSample]) -> list[np.ndarray]:

@@ -1,4 +1,4 @@
-"""Viewer fixtures: both scenes on free ports, closed after the test."""
+"""Viewer fixtures: both scenes on free ports, closed after the test; a Chromium per test module."""
 
 from __future__ import annotations
 

@@ -5,12 +5,12 @@ participant scene is fed moving frames by a thread. It checks that the embedded 
 that the rendered cubes move, that the camera has the HMD lens, and that mouse drags, the wheel and
 the keys of viser's camera controls (WASD, arrows, Q/E) leave the camera exactly where the server
 put it, while the same gestures on a bare /viewer page do move it (so the probe can see motion).
+And that its countdown, after a reload, shows the running trial's time left, not its duration.
 """
 
 from __future__ import annotations
 
 import math
-import os
 import threading
 import time
 from collections.abc import Iterator
@@ -21,44 +21,28 @@ from typing import Any
 import httpx
 import numpy as np
 import pytest
-import uvicorn
 
 from app.api.routes.pages import set_viewer_lookup
-from app.config import PROJECT_ROOT
 from app.viewer.participant import FOV, ParticipantScene
-from tests.utils.server import free_port
-from tests.utils.study import login, make_experimenter, new_session
+from tests.utils.study import finish_trial, login, make_experimenter, new_session, start_trial
+from tests.viewer.browser import (
+    BATCHED_POSITIONS_JS,
+    CAMERA_JS,
+    CONNECTED_JS,
+    screenshot,
+    serve,
+    viewer_frame,
+)
 from tests.viewer.synthetic import CONTROLLER_NAMES, frames
 from tests.viewer.wire import wait_for
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-component-update",
-    "--disable-sync",
-]
-SCREENSHOT = PROJECT_ROOT / "test-artifacts" / "participant.png"
 TICK = 1.0 / 90.0
 VIEWPORT = {"width": 640, "height": 360}
+# The page rounds up to whole seconds and re-syncs with the server's time left every half second;
+# seconds more under load (the machine is shared), still well apart from a restarted countdown.
+COUNTDOWN_TOLERANCE_S = 2.5
 CAMERA_KEYS = ["w", "a", "s", "d", "q", "e", "ArrowUp", "ArrowDown", "ArrowLeft", "ArrowRight"]
 
-# In the viewer's window. The cubes as rendered: the instance positions of the batched mesh.
-CUBES_JS = """() => {
-  const root = window.__viserMutable.nodeRefFromName['/cubes'];
-  let mesh = null;
-  root?.traverse((o) => { if (o.getPositionAt && o.instancesCount !== undefined) mesh = o; });
-  if (mesh === null) return null;
-  return Array.from({ length: mesh.instancesCount }, (_, i) => mesh.getPositionAt(i).toArray());
-}"""
-CAMERA_JS = (
-    "() => { const c = window.__viserMutable.camera; return { fov: c.fov, pos: c.position.toArray() }; }"
-)
 # Records, every rendered frame from now on, how far the camera strayed from its pose at the start.
 PROBE_JS = """() => {
   const camera = window.__viserMutable.camera;
@@ -74,47 +58,6 @@ PROBE_JS = """() => {
   window.__lockProbe = probe;
   requestAnimationFrame(sample);
 }"""
-CONNECTED_JS = """() => window.__viserMutable?.camera && !document.body.innerText.includes('Connecting...')"""
-
-
-def _unavailable(message: str) -> None:
-    if os.environ.get("CI"):
-        pytest.fail(message)
-    pytest.skip(message)
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        _unavailable("playwright is not installed (pip install playwright)")
-    playwright = sync_playwright().start()
-    try:
-        chromium = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-    except Exception as exc:  # noqa: BLE001 - any launch failure means no browser
-        playwright.stop()
-        _unavailable(f"Chromium cannot start from {CHROMIUM} (apt-get install -y chromium): {exc}")
-    try:
-        yield chromium
-    finally:
-        chromium.close()
-        playwright.stop()
-
-
-@contextmanager
-def _serve(app: Any) -> Iterator[str]:
-    """uvicorn in a thread on a free port; yields the base URL."""
-    port = free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    try:
-        wait_for(lambda: server.started, what="uvicorn")
-        yield f"http://127.0.0.1:{port}"
-    finally:
-        server.should_exit = True
-        thread.join(timeout=10)
 
 
 @dataclass
@@ -150,14 +93,6 @@ def _feeding(scene: ParticipantScene) -> Iterator[Feeder]:
         thread.join(timeout=5)
 
 
-def _viewer_frame(page: Any) -> Any:
-    page.wait_for_selector("#viewer:not([hidden])", timeout=15_000)
-    wait_for(lambda: any("/viewer/" in f.url for f in page.frames), timeout=30.0, what="the viewer iframe")
-    frame = next(f for f in page.frames if "/viewer/" in f.url)
-    frame.wait_for_function(CONNECTED_JS, timeout=20_000, polling=100)
-    return frame
-
-
 def _drags(page: Any) -> None:
     """Drags with each mouse button and the wheel (orbit, pan, dolly in viser's controls)."""
     cx, cy = VIEWPORT["width"] / 2, VIEWPORT["height"] / 2
@@ -191,7 +126,7 @@ def _probe(page: Any, frame: Any, gesture: Any) -> dict[str, float]:
 def test_participant_page_shows_moving_cubes_with_a_locked_camera(browser, app, db_url) -> None:  # type: ignore[no-untyped-def]
     scene = ParticipantScene.create()
     try:
-        with _serve(app) as base, _feeding(scene) as feeder:
+        with serve(app) as base, _feeding(scene) as feeder:
             make_experimenter(db_url, "alice")
             with httpx.Client(base_url=base) as http:
                 session = new_session(http, login(http, "alice"))
@@ -199,14 +134,16 @@ def test_participant_page_shows_moving_cubes_with_a_locked_camera(browser, app, 
 
             page = browser.new_page(viewport=VIEWPORT)
             page.goto(f"{base}/participant/{session['participant_token']}")
-            frame = _viewer_frame(page)
+            frame = viewer_frame(page)
             assert not [name for name in CONTROLLER_NAMES if name in page.content()]
 
             # The rendered cubes move with the task.
-            frame.wait_for_function(f"() => ({CUBES_JS})()?.length === 6", timeout=10_000, polling=100)
-            before = np.array(frame.evaluate(CUBES_JS))
+            frame.wait_for_function(
+                f"() => ({BATCHED_POSITIONS_JS})('/cubes')?.length === 6", timeout=10_000, polling=100
+            )
+            before = np.array(frame.evaluate(BATCHED_POSITIONS_JS, "/cubes"))
             page.wait_for_timeout(500)
-            after = np.array(frame.evaluate(CUBES_JS))
+            after = np.array(frame.evaluate(BATCHED_POSITIONS_JS, "/cubes"))
             assert np.abs(after - before).max() > 0.2, "the cubes did not move in the browser"
             assert feeder.shown > 45
 
@@ -248,8 +185,47 @@ def test_participant_page_shows_moving_cubes_with_a_locked_camera(browser, app, 
                 )
 
             page.wait_for_timeout(300)
-            SCREENSHOT.parent.mkdir(exist_ok=True)
-            page.screenshot(path=str(SCREENSHOT))
+            screenshot(page, "participant.png")
             page.close()
     finally:
         scene.close()
+
+
+def _countdown(page: Any) -> int | None:
+    """The page's countdown in seconds (None while it shows none)."""
+    text = page.inner_text("#countdown").strip()
+    if not text:
+        return None
+    minutes, seconds = text.split(":")
+    return 60 * int(minutes) + int(seconds)
+
+
+@pytest.mark.parametrize("migrated_url", ["sqlite"], indirect=True)  # the browser, not the database
+def test_participant_countdown_survives_a_reload(browser, app, db_url) -> None:  # type: ignore[no-untyped-def]
+    make_experimenter(db_url, "alice")
+    with serve(app) as base, httpx.Client(base_url=base) as http:
+        auth = login(http, "alice")
+        session = new_session(http, auth)
+        trial = session["next"]["trial"]
+        duration = trial["duration_s"]
+        page = browser.new_page(viewport=VIEWPORT)
+        page.goto(f"{base}/participant/{session['participant_token']}")
+        page.wait_for_selector("#notice:not([hidden])")
+        assert _countdown(page) is None  # nothing runs yet
+
+        # The stored start is what counts (a trial started over REST runs with no live runtime).
+        start_trial(http, auth, trial["id"])
+        started = time.monotonic()
+        for reload in (False, True):
+            if reload:
+                page.wait_for_timeout(3000)
+                page.reload()
+            page.wait_for_function("() => document.querySelector('#countdown').textContent !== ''")
+            left, expected = _countdown(page), duration - (time.monotonic() - started)
+            assert left is not None and abs(left - expected) <= COUNTDOWN_TOLERANCE_S, (left, expected)
+        assert left <= duration - 2, f"the reloaded page restarted the countdown at {left} s"
+        assert page.inner_text("#label") == "Practice"
+
+        finish_trial(http, auth, trial["id"], {})
+        page.wait_for_function("() => document.querySelector('#countdown').textContent === ''")
+        page.close()

@@ -3,20 +3,18 @@
 from __future__ import annotations
 
 import socket
-import time
 from dataclasses import replace
 
 import numpy as np
 from numpy.testing import assert_allclose
-from viser._messages import GuiUpdateMessage
 
 from app.geometry import head_rotation
 from app.tasks.base import TaskState
 from app.viewer.conversions import to_viser_matrices, to_viser_points, to_viser_wxyz, wxyz_from_matrix
-from app.viewer.experimenter import GAZE_LENGTH, ExperimenterScene
+from app.viewer.experimenter import GAZE_LENGTH, IDLE, ExperimenterScene
 from app.viewer.participant import ParticipantScene
 from tests.viewer.synthetic import frames
-from tests.viewer.wire import RawClient, wait_for
+from tests.viewer.wire import RawClient, click, gui_by_label, markdown, wait_for
 
 N_FRAMES = 300
 
@@ -87,32 +85,60 @@ def test_experimenter_scene_follows_frames() -> None:
         hud = scene.hud.content
         assert f"{frame.task.score} / {frame.task.total}" in hud
         assert "quadrant" in hud and "label A" in hud and "rapid_search_avoidance" in hud
-        assert not scene.start.disabled and not scene.stop.disabled
+        assert scene.start.disabled and not scene.stop.disabled  # a trial runs: only Stop
 
         for frame in frames(2, controller=None):
             scene.show(frame)
         assert "quadrant" not in scene.hud.content and "hidden (blinded)" in scene.hud.content
+        scene.show(replace(frame, kind="familiarization", label=None))
+        assert "none (familiarization)" in scene.hud.content
+
+        # Rays that diverge "meet" behind the eyes: no focal point is drawn there.
+        assert frame.focal_point is not None and scene.focal.visible
+        scene.show(replace(frame, focal_point=frame.head_position - frame.head_forward))
+        assert not scene.focal.visible
+        scene.show(frame)
+        assert scene.focal.visible
 
         scene.idle("Waiting for trial 3")
         assert scene.hud.content == "Waiting for trial 3"
         assert not any(h.visible for h in (scene.cubes, scene.head, scene.focal, *scene.gaze.values()))
+        assert not scene.start.disabled and scene.stop.disabled  # between trials: only Start
     finally:
         scene.close()
     assert started == [] and stopped == []  # GUI callbacks run only on a click
 
 
-def test_buttons_call_their_callbacks() -> None:
+def test_buttons_call_their_callbacks_and_start_explains_itself() -> None:
     calls: list[str] = []
-    scene = ExperimenterScene.create(
-        on_start=lambda: calls.append("start"), on_stop=lambda: calls.append("stop")
-    )
+    replies = iter([None, "Waiting for the participant's preference (A or B)"])
+
+    def start() -> str | None:
+        calls.append("start")
+        return next(replies)
+
+    scene = ExperimenterScene.create(on_start=start, on_stop=lambda: calls.append("stop"))
     try:
         with RawClient(scene.port) as client:
             wait_for(lambda: len(scene.server.get_clients()) == 1, what="the raw client")
-            for button in (scene.start, scene.stop, scene.start):
-                client.send(GuiUpdateMessage(uuid=button._impl.uuid, updates={"value": True}))
-                time.sleep(0.05)  # one click at a time: the callbacks run on viser's thread pool
-            wait_for(lambda: len(calls) == 3, what="three clicks")
+            wait_for(lambda: gui_by_label(client, "Stop") is not None, what="the buttons")
+            assert not gui_by_label(client, "Start")["disabled"] and gui_by_label(client, "Stop")["disabled"]
+            assert markdown(client) == [IDLE, ""]
+            click(client, "Start")
+            wait_for(lambda: calls == ["start"], what="the first click")
+            scene.show(next(frames(1)))  # the trial runs: Stop is the only control
+            wait_for(lambda: gui_by_label(client, "Start")["disabled"], what="Start disabled")
+            assert not gui_by_label(client, "Stop")["disabled"]
+            click(client, "Stop")
+            wait_for(lambda: calls == ["start", "stop"], what="the stop click")
+            scene.idle("trial stopped")
+            wait_for(lambda: not gui_by_label(client, "Start")["disabled"], what="Start enabled")
+            assert gui_by_label(client, "Stop")["disabled"]
+            click(client, "Start")  # nothing to start: the reason shows under the buttons
+            wait_for(lambda: "preference (A or B)" in markdown(client)[1], what="the notice")
+            assert markdown(client)[0] == "trial stopped"
+            scene.show(next(frames(1)))  # a trial started elsewhere clears the notice
+            wait_for(lambda: markdown(client)[1] == "", what="the notice to clear")
     finally:
         scene.close()
     assert calls == ["start", "stop", "start"]

@@ -27,6 +27,7 @@ class Kind(StrEnum):
     comparisons = "comparisons"
     points = "points"
     normalized_scores = "normalized_scores"
+    safety_events = "safety_events"
     participants = "participants"
     summary = "summary"
 
@@ -88,7 +89,7 @@ def export_records(
     task: Annotated[TaskName | None, Query()] = None,
     include_demographics: Annotated[bool, Query()] = False,
 ) -> Response:
-    """Trials, comparisons, points, normalized scores, participants (admins) or the summary."""
+    """Trials, comparisons, points, normalized scores, safety events, participants (admins) or the summary."""
     study = get_study(db, study_id)
     # A misspelt filter would otherwise look like "no data yet".
     if participant is not None:

@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 from fastapi import APIRouter
 
 from app.analysis.funnel import sim_layer, study_layer
+from app.analysis.screening import published_screening
 from app.api.deps import CurrentExperimenter, SessionDep, SettingsDep
-from app.controllers.registry import SHIPPED_DIR, study_variants
+from app.controllers.registry import study_variants
 from app.db import export
 from app.db.studies import list_studies
-from app.screening.report import RESULT_FILE
 
 router = APIRouter(prefix="/funnel", tags=["funnel"])
 
@@ -21,9 +20,7 @@ router = APIRouter(prefix="/funnel", tags=["funnel"])
 def read_funnel(db: SessionDep, settings: SettingsDep, _user: CurrentExperimenter) -> dict[str, Any]:
     """sim: the latest screening result (the server's, else the shipped controllers'); vr, exo: the
     points and preferences of the studies of that layer."""
-    published = settings.DATA_DIR / "screening" / RESULT_FILE
-    path = published if published.is_file() else SHIPPED_DIR / RESULT_FILE
-    screening = json.loads(path.read_text()) if path.is_file() else None
+    path, screening = published_screening(settings.DATA_DIR) or (None, None)
     layers: dict[str, Any] = {"sim": sim_layer(screening, study_variants())}
     for layer in ("vr", "exo"):
         points, comparisons = [], []
@@ -32,4 +29,4 @@ def read_funnel(db: SessionDep, settings: SettingsDep, _user: CurrentExperimente
                 points += export.points(db, study.id)
                 comparisons += export.comparisons(db, study.id)
         layers[layer] = study_layer(points, comparisons)
-    return {"screening_source": str(path) if screening else None, "layers": layers}
+    return {"screening_source": str(path) if path else None, "layers": layers}

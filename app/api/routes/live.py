@@ -14,6 +14,7 @@ from pydantic import BaseModel, Field
 
 from app.api.deps import CurrentExperimenter, DbId, SessionDep, actor_of
 from app.api.live import recording_root, start_live_trial
+from app.api.live_exo import session_brace
 from app.api.schemas import Strict, TrialOut
 from app.api.views import experimenter_blinded, trial_out
 from app.db.accounts import experimenter_for_token
@@ -37,7 +38,7 @@ class Intrinsics(Strict):
 class LiveConfig(Strict):
     """The session's gaze source; see docs for each kind's options."""
 
-    source: Literal["replay", "lsl", "neon", "websocket", "simulated"]
+    source: Literal["replay", "lsl", "neon", "websocket", "simulated", "simulated_wall"]
     path: Annotated[str, Field(max_length=500)] | None = Field(
         default=None, description="replay: file under the recordings folder"
     )
@@ -51,6 +52,9 @@ class LiveConfig(Strict):
     intrinsics: Intrinsics | None = None
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = 0
     speed: Annotated[float, Field(ge=1, le=100, description="simulated: run faster than real time")] = 1.0
+    device: Literal["simulated"] | None = Field(
+        default=None, description="exo sessions: the brace device (default: simulated)"
+    )
 
 
 class LiveStatus(BaseModel):
@@ -59,6 +63,9 @@ class LiveStatus(BaseModel):
     running_trial: int | None
     participant_viewer_port: int | None = None
     experimenter_viewer_port: int | None = None
+    device: str | None = None  # exo sessions: the brace device
+    found: int | None = None  # exo: symbols found in the running trial, else the last (a real trial's score)
+    request_text: str | None = None  # exo: the running trial's request, for the experimenter to read aloud
 
 
 def _status(runtime: SessionRuntime, request: Request) -> LiveStatus:
@@ -69,6 +76,9 @@ def _status(runtime: SessionRuntime, request: Request) -> LiveStatus:
         running_trial=runtime.running_trial,
         participant_viewer_port=ports.get("participant"),
         experimenter_viewer_port=ports.get("experimenter"),
+        device=None if runtime.brace is None else type(runtime.brace.device).__name__,
+        found=runtime.found_count,
+        request_text=runtime.request_text,
     )
 
 
@@ -76,24 +86,30 @@ def _status(runtime: SessionRuntime, request: Request) -> LiveStatus:
 def configure_live(
     session_id: DbId, body: LiveConfig, request: Request, db: SessionDep, _user: CurrentExperimenter
 ) -> LiveStatus:
-    """Attach a gaze source (and the viewers) to a session, replacing an idle one."""
+    """Attach a gaze source and the viewers (an exo session also its brace), replacing an idle one."""
     ss = get_session(db, session_id)
     if ss.status != "active":
         raise Conflict(f"session {ss.id} is {ss.status}")
     state = request.app.state
-    if body.speed != 1.0 and body.source != "simulated":
+    if body.speed != 1.0 and body.source not in ("simulated", "simulated_wall"):
         raise Invalid("only a simulated participant can run faster than real time")
+    brace = session_brace(ss, body.device, body.source)
     try:
-        source = state.source_factory(body.source, body.model_dump(exclude={"source", "speed"}), ss)
+        source = state.source_factory(body.source, body.model_dump(exclude={"source", "speed", "device"}), ss)
     except (SourceConfigError, KeyError) as exc:
+        if brace is not None:
+            brace.close()
         raise Invalid(str(exc)) from None
     except Exception as exc:  # a transport that cannot start (no LSL stream, ...) is the caller's problem
+        if brace is not None:
+            brace.close()
         raise Conflict(f"gaze source {body.source!r} could not start: {exc}") from None
     runtime = SessionRuntime(
         session_id=ss.id,
         source=source,
         recording_root=recording_root(state.settings.DATA_DIR, ss),
         speed=body.speed,
+        brace=brace,
     )
     state.attach_viewers(runtime, ss)
     try:

@@ -6,6 +6,7 @@ from fastapi import APIRouter
 
 from app.api.deps import ParticipantSession
 from app.api.schemas import ParticipantView
+from app.db.models import Trial, utcnow
 from app.db.session_flow import next_step
 
 router = APIRouter(prefix="/participant", tags=["participant"])
@@ -36,6 +37,15 @@ def read_view(ss: ParticipantSession) -> ParticipantView:
         task=step.block.task,
         label=trial.label,
         duration_s=trial.duration_s,
+        time_left_s=_time_left(trial),
         tasks_done=done,
         tasks_total=total,
     )
+
+
+def _time_left(trial: Trial) -> float | None:
+    """Seconds until a running trial's end by the server's clock (None unless it runs)."""
+    if trial.status != "running" or trial.started_at is None:
+        return None
+    elapsed = (utcnow() - trial.started_at).total_seconds()
+    return max(0.0, trial.duration_s - elapsed)

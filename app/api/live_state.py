@@ -18,7 +18,8 @@ from app.runtime.manager import RuntimeManager, SessionRuntime
 from app.runtime.sources import make_source
 from app.tasks.symbol_wall import wall_layout
 from app.viewer.brace_scene import BraceScene
-from app.viewer.experimenter import ExperimenterScene, StartCallback
+from app.viewer.controls import StartCallback
+from app.viewer.experimenter import ExperimenterScene
 from app.viewer.participant import ParticipantScene
 
 

@@ -37,6 +37,9 @@ IMPLAUSIBLE_ANGLE = math.pi  # rad: a measured head angle beyond ±180° is no p
 # command flipping into and out of a limit every tick logs one event, not 25 a second.
 EPISODE_GAP_S = 0.5
 RATE_TOL = 1e-9  # rad/s: a smaller change to a command is rounding, not an intervention
+# rad/s: a smaller roll correction is the hold tracking the pose estimate's noise (the FK network's
+# roll wavers by hundredths of a degree): applied like any other, but not logged as an intervention.
+ROLL_EVENT_TOL = math.radians(0.5)
 POSE_TOL = 1e-9  # rad: a pose this far over a bound is at the bound (rounding), not outside
 _DEFAULT_LIMITS = Limits()
 
@@ -170,7 +173,7 @@ class SafetyEnvelope:
         u = rates.copy()
 
         hold = (lim.roll - pose[2]) / horizon  # closes the roll error within the horizon
-        if abs(u[2] - hold) > RATE_TOL and self._onset(when, "roll_hold"):
+        if abs(u[2] - hold) > ROLL_EVENT_TOL and self._onset(when, "roll_hold"):
             self._log(
                 when,
                 "roll_hold",

@@ -30,8 +30,9 @@ from app.brace.limits import Limits
 from app.geometry import DEFAULT_HEAD_ORIGIN
 from app.runtime.frames import ExoFrame
 from app.tasks.symbol_wall import WallLayout
+from app.viewer.controls import StartCallback, TrialButtons, set_visible
 from app.viewer.conversions import to_viser_matrices, to_viser_points, wxyz_from_matrix
-from app.viewer.experimenter import IDLE, StartCallback
+from app.viewer.experimenter import IDLE
 from app.viewer.symbol_wall import WallHandles, add_symbol_wall
 
 # Drawn at most this often from the 50 Hz loop's frames (see ExperimenterScene.DRAW_HZ); a frame
@@ -59,7 +60,7 @@ CAMERA_TARGET = DEFAULT_HEAD_ORIGIN + np.array([-0.3, -0.15, 1.0])
 
 
 @dataclass
-class BraceScene:
+class BraceScene(TrialButtons):
     """Owns the exo experimenter's server and every handle; `show` once per tick, `idle` between trials."""
 
     # Core.
@@ -257,12 +258,12 @@ class BraceScene:
                 self.head.position = to_viser_points(frame.head_position)
                 self.head.wxyz = wxyz
                 for handle in (self.joints, self.legs, self.head_ring, self.head):
-                    _show(handle, True)
+                    set_visible(handle, True)
             self.head_ray.points = _ray(frame.head_position, frame.head_forward, self.wall_z)
-            _show(self.head_ray, True)
+            set_visible(self.head_ray, True)
             if frame.gaze_dir is not None:
                 self.gaze.points = _ray(frame.gaze_origin, frame.gaze_dir, self.wall_z)
-            _show(self.gaze, frame.gaze_dir is not None)
+            set_visible(self.gaze, frame.gaze_dir is not None)
             if starting:
                 self.wall.set_visible(True)
             self.wall.update(frame.wall)
@@ -277,7 +278,7 @@ class BraceScene:
         with self.server.atomic():
             self._set_running(False)
             for handle in (self.joints, self.legs, self.head_ring, self.head, self.head_ray, self.gaze):
-                _show(handle, False)
+                set_visible(handle, False)
             self.wall.set_visible(False)
             event = self._last_event
             self._hud = self.hud.content = message + (
@@ -299,41 +300,15 @@ class BraceScene:
         self.wall_z = float(layout.positions[0, 2])
         self.server.flush()
 
-    def say(self, message: str) -> None:
-        """Show `message` under the buttons ("" clears it)."""
-        if self.notice.content != message:
-            self.notice.content = message
-            self.server.flush()
-
-    def close(self) -> None:
-        """Stop the server and free its port."""
-        self.server.stop()
-
-    def _set_running(self, running: bool) -> None:
-        """Start between trials; Stop and Found during one. A new trial clears the last notice."""
-        if running == self._running:
-            return
-        self._running = running
-        self.start.disabled = running or self.on_start is None
-        self.stop.disabled = not running or self.on_stop is None
+    def _running_changed(self, running: bool) -> None:
         self.found.disabled = not running
-        if running and self.notice.content:
-            self.notice.content = ""
 
     def _estop_clicked(self) -> None:
         self.on_estop()
         self.say("**Emergency stop sent**: the brace holds until the trial ends.")
 
-    def _start_clicked(self) -> None:
-        if self.on_start is not None:
-            self.say(self.on_start() or "")
-
     def _found_clicked(self) -> None:
         self.on_found()
-
-    def _stop_clicked(self) -> None:
-        if self.on_stop is not None:
-            self.on_stop()
 
 
 def _same_layout(a: WallLayout, b: WallLayout) -> bool:
@@ -343,12 +318,6 @@ def _same_layout(a: WallLayout, b: WallLayout) -> bool:
         and a.size == b.size
         and np.array_equal(a.positions, b.positions)
     )
-
-
-def _show(handle: viser.SceneNodeHandle, visible: bool) -> None:
-    """Assign visibility only on a change: every assignment runs viser's attribute hook."""
-    if handle.visible != visible:
-        handle.visible = visible
 
 
 def head_wxyz(pose: np.ndarray) -> np.ndarray:

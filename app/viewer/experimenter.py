@@ -21,6 +21,7 @@ import viser
 
 from app.geometry import DEFAULT_HEAD_ORIGIN, head_axes
 from app.runtime.frames import LiveFrame
+from app.viewer.controls import StartCallback, TrialButtons, set_visible
 from app.viewer.conversions import to_viser_points, wxyz_from_columns
 from app.viewer.cubes import SentCubes, add_task_cubes, set_task_cubes
 
@@ -40,11 +41,9 @@ CAMERA_TARGET = np.array([0.0, DEFAULT_HEAD_ORIGIN[1], 10.0])
 DRAW_HZ = 30.0
 IDLE = "No trial running."  # the panel before the first trial
 
-StartCallback = Callable[[], str | None]  # starts the next trial; returns why it did not, or None
-
 
 @dataclass
-class ExperimenterScene:
+class ExperimenterScene(TrialButtons):
     """Owns the experimenter's server and every handle; `show` once per tick, `idle` between trials."""
 
     # Core.
@@ -159,7 +158,7 @@ class ExperimenterScene:
             if forward != self._head_forward:  # and turns at the controller's steps only
                 self._head_forward = forward
                 self.head.wxyz = head_wxyz(frame.head_forward)
-            _show(self.head, True)
+            set_visible(self.head, True)
             for i, (eye, direction) in enumerate(rays.items()):
                 handle = self.gaze[eye]
                 if direction is not None:
@@ -167,11 +166,11 @@ class ExperimenterScene:
                     far = (ox + GAZE_LENGTH * dx, oy + GAZE_LENGTH * dy, oz + GAZE_LENGTH * dz)
                     # (1, 2, 3) in viser's frame (y and z swapped), float32 as viser stores it.
                     handle.points = np.array([[[ox, oz, oy], [far[0], far[2], far[1]]]], dtype=np.float32)
-                _show(handle, direction is not None)
+                set_visible(handle, direction is not None)
             focal = _in_front(frame.focal_point, frame.head_position, frame.head_forward)
             if focal is not None:
                 self.focal.position = to_viser_points(focal)
-            _show(self.focal, focal is not None)
+            set_visible(self.focal, focal is not None)
             hud = _hud(frame)
             if hud != self._hud:  # viser re-parses the markdown on every assignment
                 self._hud = hud
@@ -186,41 +185,6 @@ class ExperimenterScene:
                 handle.visible = False
             self.hud.content = self._hud = message
         self.server.flush()
-
-    def say(self, message: str) -> None:
-        """Show `message` under the buttons ("" clears it)."""
-        if self.notice.content != message:
-            self.notice.content = message
-            self.server.flush()
-
-    def close(self) -> None:
-        """Stop the server and free its port."""
-        self.server.stop()
-
-    def _set_running(self, running: bool) -> None:
-        """Enable Start between trials and Stop during one; a new trial clears the last notice."""
-        if running == self._running:
-            return
-        self._running = running
-        self.start.disabled = running or self.on_start is None
-        self.stop.disabled = not running or self.on_stop is None
-        if running and self.notice.content:
-            self.notice.content = ""
-
-    def _start_clicked(self) -> None:
-        if self.on_start is not None:
-            self.say(self.on_start() or "")
-
-    def _stop_clicked(self) -> None:
-        if self.on_stop is not None:
-            self.on_stop()
-
-
-def _show(handle: viser.SceneNodeHandle, visible: bool) -> None:
-    """Set a node's visibility only when it changes: viser would drop the repeat too, but every
-    assignment to a handle runs its attribute hook first."""
-    if handle.visible != visible:
-        handle.visible = visible
 
 
 def _in_front(point: np.ndarray | None, head: np.ndarray, forward: np.ndarray) -> np.ndarray | None:

@@ -209,7 +209,7 @@ def test_while_rolling_back_the_speed_limit_holds_at_every_flexion() -> None:
 # ------------------------------------------------------------------------------------ roll
 
 
-@pytest.mark.parametrize("roll_deg", [5.0, -5.0, 0.01])
+@pytest.mark.parametrize("roll_deg", [5.0, -5.0, 0.1])
 def test_roll_returns_to_zero_without_crossing_it(roll_deg) -> None:
     env = SafetyEnvelope()
     x = np.array([0.1, 0.0, math.radians(roll_deg)])
@@ -298,4 +298,12 @@ def test_drain_events_empties_the_log() -> None:
     env = SafetyEnvelope()
     env.limit(0.0, np.zeros(3), np.array([NAN, 0.0, 0.0]), DT)
     assert len(env.drain_events()) == 1
+    assert env.drain_events() == []
+
+
+def test_a_roll_hold_within_the_estimates_noise_is_applied_but_not_logged() -> None:
+    env = SafetyEnvelope()
+    pose = np.array([0.1, 0.0, math.radians(0.01)])  # the FK network's roll wavers this much
+    rates = env.limit(0.0, pose, np.zeros(3), DT)
+    assert rates[2] < 0.0, "the hold still brings roll back"
     assert env.drain_events() == []

@@ -48,7 +48,8 @@ def plot_normalized(data: dict[str, Any]) -> Figure:
     if len(scopes) > 1:
         scopes["all tasks"] = data["overall"]
     controllers = data["controllers"]
-    fig = new_figure(0.35 * len(scopes) * max(len(controllers), 1) + 3.0, 4.0)
+    # At least wide enough for the title (a single-task exo study has one group of bars).
+    fig = new_figure(max(8.0, 0.35 * len(scopes) * max(len(controllers), 1) + 3.0), 4.0)
     ax = fig.add_subplot()
     width = 0.8 / max(len(controllers), 1)
     x = np.arange(len(scopes))

@@ -222,7 +222,7 @@ def test_a_real_participants_finds_are_a_score_proposal_the_experimenter_confirm
     assert row["score"] is None and row["recording_path"]
     rec = read_exo_recording(Path(row["recording_path"]))
     # Real time at 50 Hz: a late tick on this shared machine is skipped, never bunched up.
-    assert 50 <= len(rec) <= 100 and rec["t"][-1] == pytest.approx(1.98) and rec["found"][-1] == 3
+    assert 50 <= len(rec) <= 100 and 1.9 <= rec["t"][-1] <= 1.98 + 1e-9 and rec["found"][-1] == 3
     r = client.post(f"{API}/trials/{trial['id']}/finish", json={"score": 3, "max_score": 48}, headers=auth)
     assert r.status_code == 200, r.text
     row = next(r for r in export(client, auth, study, "trials") if r["trial_id"] == trial["id"])

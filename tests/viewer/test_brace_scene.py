@@ -222,6 +222,9 @@ def test_the_controller_is_never_sent_when_the_experimenter_is_blinded(calls: Ca
                 wait_for(lambda b=brace: len(b.server.get_clients()) == 1, what="the raw client")
                 for i in range(30):
                     brace.show(exo_frame((i * 0.5, i * 0.5, 0.0), controller=None if blinded else "vector"))
+                # viser may replace a panel update by the next one sent in the same window: see it first.
+                shown = b"hidden (blinded)" if blinded else b"vector"
+                wait_for(lambda c=client, x=shown: x in c.payload(), what="the controller line in the panel")
                 brace.idle("trial finished")
                 wait_for(lambda c=client: b"trial finished" in c.payload(), what="the idle screen")
                 payloads[blinded] = client.payload()

@@ -8,13 +8,10 @@ from alembic.migration import MigrationContext
 from sqlalchemy import inspect, text
 from sqlalchemy.exc import IntegrityError
 
-from app.config import PROJECT_ROOT
 from app.db.engine import make_engine, make_session_factory
 from app.db.models import Base
-from app.db.session_flow import create_session
-from app.db.studies import create_study, register_participant
-from app.study.protocol import load_protocol
 from tests.utils.cli import invoke
+from tests.utils.db import stored_session
 
 HEAD = "0003"
 
@@ -58,18 +55,7 @@ def test_the_live_comparison_index_migrates_stored_sessions(empty_url: str) -> N
     assert invoke(["db", "upgrade", "0001"], database_url=empty_url).exit_code == 0
     engine = make_engine(empty_url)
     with make_session_factory(engine)() as session:
-        study = create_study(
-            session,
-            name="old",
-            title=None,
-            protocol=load_protocol(PROJECT_ROOT / "study_protocols" / "vr_four_tasks.yaml"),
-            actor="test",
-            created_by=None,
-        )
-        ss, _token = create_session(
-            session, study=study, participant=register_participant(session, actor="test"), actor="test"
-        )
-        session.commit()
+        ss = stored_session(session, "vr_four_tasks", "old")
         sid = ss.id
     # What a lost race left behind before 0002: the open comparison twice.
     copy = (
@@ -103,18 +89,7 @@ def test_safety_events_migrate_up_and_down_beside_stored_trials(empty_url: str) 
     assert invoke(["db", "upgrade", "0002"], database_url=empty_url).exit_code == 0
     engine = make_engine(empty_url)
     with make_session_factory(engine)() as session:
-        study = create_study(
-            session,
-            name="exo",
-            title=None,
-            protocol=load_protocol(PROJECT_ROOT / "study_protocols" / "exo_symbol_wall.yaml"),
-            actor="test",
-            created_by=None,
-        )
-        ss, _token = create_session(
-            session, study=study, participant=register_participant(session, actor="test"), actor="test"
-        )
-        session.commit()
+        ss = stored_session(session, "exo_symbol_wall", "exo")
         trial_id = ss.blocks[0].trials[0].id
     assert "safety_events" not in tables(empty_url)
     assert invoke(["db", "upgrade"], database_url=empty_url).exit_code == 0

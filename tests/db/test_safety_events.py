@@ -10,14 +10,11 @@ import pytest
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from app.config import PROJECT_ROOT
 from app.db import export
 from app.db.engine import make_engine, make_session_factory
 from app.db.models import AuditEvent, StudySession
 from app.db.safety import add_safety_events, safety_events_for
-from app.db.session_flow import create_session
-from app.db.studies import create_study, register_participant
-from app.study.protocol import load_protocol
+from tests.utils.db import stored_session
 
 
 @dataclass(frozen=True)
@@ -38,19 +35,7 @@ def session(db_url: str) -> Iterator[Session]:
 
 
 def exo_session(session: Session, name: str = "exo") -> StudySession:
-    study = create_study(
-        session,
-        name=name,
-        title=None,
-        protocol=load_protocol(PROJECT_ROOT / "study_protocols" / "exo_symbol_wall.yaml"),
-        actor="test",
-        created_by=None,
-    )
-    ss, _token = create_session(
-        session, study=study, participant=register_participant(session, actor="test"), actor="test"
-    )
-    session.commit()
-    return ss
+    return stored_session(session, "exo_symbol_wall", name)
 
 
 def test_events_are_stored_in_order_with_one_audit_event_per_batch(session: Session) -> None:

@@ -99,6 +99,9 @@ class SessionRuntime:
         if self.speed != 1.0:
             spec = replace(spec, speed=self.speed)
 
+        # Frames (and the focal point) are built only when a viewer watches: ~10% of a tick otherwise.
+        show = self._show if self.frame_sinks else None
+
         def run() -> TrialOutcome | ExoOutcome:
             if isinstance(spec, ExoTrialSpec):
                 assert self.brace is not None
@@ -110,7 +113,7 @@ class SessionRuntime:
                     stop=self._stop,
                     recording_root=self.recording_root,
                     control=self._control,
-                    on_frame=self._show,
+                    on_frame=show,
                     on_prediction=self._publish,
                 )
             return run_trial(
@@ -119,7 +122,7 @@ class SessionRuntime:
                 controller=controller,
                 stop=self._stop,
                 recording_root=self.recording_root,
-                on_frame=self._show,
+                on_frame=show,
                 on_prediction=self._publish,
             )
 

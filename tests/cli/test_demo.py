@@ -96,23 +96,51 @@ def stored(url: str) -> dict[str, int]:
     return counts
 
 
-def freeze_mid_trial(server: LiveServer, url: str, timeout: float = 30) -> set[int]:
-    """Stop the server process (SIGSTOP) at a moment a trial runs; the ids of the running trials."""
-    assert server.process is not None
+def running_trials(url: str) -> set[int]:
     engine = make_engine(url)
-    deadline = time.monotonic() + timeout
     try:
-        while True:
-            os.kill(server.process.pid, signal.SIGSTOP)
-            with make_session_factory(engine)() as db:
-                running = set(db.scalars(select(Trial.id).where(Trial.status == "running")))
-            if running:
-                return running
-            assert time.monotonic() < deadline, "no trial ran"
-            os.kill(server.process.pid, signal.SIGCONT)  # between two trials: try again
-            time.sleep(0.05)
+        with make_session_factory(engine)() as db:
+            return set(db.scalars(select(Trial.id).where(Trial.status == "running")))
     finally:
         engine.dispose()
+
+
+def wait_stopped(pid: int, timeout: float = 5) -> None:
+    """kill(SIGSTOP) returns before a thread running on the other core has stopped: wait until every
+    thread is in state T, so that what the database shows is what the process left."""
+    deadline = time.monotonic() + timeout
+    while True:
+        states = set()
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            try:
+                states.add((task / "stat").read_text().rsplit(")", 1)[1].split()[0])
+            except (FileNotFoundError, ProcessLookupError):  # a thread that just ended
+                continue
+        if states <= {"T", "t"}:
+            return
+        assert time.monotonic() < deadline, f"the server did not stop: {states}"
+        time.sleep(0.001)
+
+
+def kill_mid_trial(server: LiveServer, url: str, timeout: float = 30) -> set[int]:
+    """SIGKILL the server at a moment a trial runs; the ids of the trials it left running.
+
+    The process is frozen (SIGSTOP) until the database shows a running trial, then killed; the set
+    is read again after the kill, since a commit the freeze caught half-way may still count then.
+    """
+    assert server.process is not None
+    pid = server.process.pid
+    deadline = time.monotonic() + timeout
+    while True:
+        os.kill(pid, signal.SIGSTOP)
+        wait_stopped(pid)
+        if running_trials(url):
+            break
+        assert time.monotonic() < deadline, "no trial ran"
+        os.kill(pid, signal.SIGCONT)  # between two trials: try again
+        time.sleep(0.05)
+    server.kill()
+    return running_trials(url)
 
 
 @pytest.mark.slow
@@ -134,8 +162,7 @@ def test_the_demo_seeds_through_the_runtime_survives_a_kill_and_never_duplicates
             assert time.monotonic() < deadline, server.log()
             time.sleep(0.2)
         client.close()
-        left_running = freeze_mid_trial(server, url)
-        server.kill()
+        left_running = kill_mid_trial(server, url)
 
         server.start()
         client = admin(server)

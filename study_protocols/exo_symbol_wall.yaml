@@ -27,7 +27,7 @@ comparison:
 scoring:
   source: entered
   normalization: l2          # l2 | max | sum | none
-  average_repeats: true
+  average_repeats: true      # false: a repeated controller counts by its latest trial
 
 # The participant only ever sees these labels, drawn per comparison.
 blinding:

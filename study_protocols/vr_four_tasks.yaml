@@ -44,7 +44,7 @@ comparison:
 scoring:
   source: task_engine
   normalization: none        # l2 | max | sum | none
-  average_repeats: true      # mean of a controller's trials when it meets several challengers
+  average_repeats: true      # mean of a controller's trials when it meets several challengers (false: its latest)
 
 # The participant only ever sees these labels, drawn per comparison.
 blinding:

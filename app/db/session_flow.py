@@ -449,6 +449,8 @@ def _finish_session(session: Session, ss: StudySession, protocol: Protocol, acto
         for t in live_trials(block):
             if t.kind == "comparison" and t.status == "finished" and t.controller is not None:
                 fractions.setdefault(t.controller, []).append(float(t.score) / float(t.max_score))  # type: ignore[arg-type]
+        if not protocol.scoring.average_repeats:  # a repeated controller counts by its latest trial
+            fractions = {controller: values[-1:] for controller, values in fractions.items()}
         means = average_repeats(fractions)
         for controller, value in normalize(means, method).items():
             session.add(

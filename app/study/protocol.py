@@ -66,6 +66,7 @@ class Scoring(_Model):
 
     source: Literal["task_engine", "entered"]
     normalization: Literal["l2", "max", "sum", "none"]
+    # True: a controller's score is the mean of its trials; False: its latest trial's score.
     average_repeats: bool
 
 

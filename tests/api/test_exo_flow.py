@@ -5,13 +5,17 @@ from __future__ import annotations
 import math
 import random
 
+import pytest
+import yaml
+
+from app.config import PROJECT_ROOT
 from tests.utils.study import (
+    API,
     EXO_CONTROLLERS,
     answer,
     create_study,
     export,
     finish_trial,
-    new_session,
     next_step,
     register,
     run_session,
@@ -22,9 +26,21 @@ from tests.utils.study import (
 SYMBOLS = 24.0  # symbols on the wall: the maximum score of one trial
 
 
-def test_exo_session_repeats_the_winner_and_normalizes_to_unit_length(client, auth) -> None:
-    session = new_session(client, auth, "exo_symbol_wall")
-    sid, study_id = session["id"], session["study_id"]
+def exo_protocol(average_repeats: bool) -> str:
+    """The bundled exo protocol, with its repeats averaged or counted by the latest trial."""
+    protocol = yaml.safe_load((PROJECT_ROOT / "study_protocols" / "exo_symbol_wall.yaml").read_text())
+    protocol["scoring"]["average_repeats"] = average_repeats
+    return yaml.safe_dump(protocol)
+
+
+@pytest.mark.parametrize("average_repeats", [True, False])
+def test_exo_session_repeats_the_winner_and_normalizes_to_unit_length(client, auth, average_repeats) -> None:
+    body = {"name": "exo", "protocol_yaml": exo_protocol(average_repeats)}
+    r = client.post(f"{API}/studies", json=body, headers=auth)
+    assert r.status_code == 201, r.text
+    study_id = r.json()["id"]
+    session = start_session(client, auth, study_id, register(client, auth))
+    sid = session["id"]
     step = session["next"]
     assert step["task"] == "symbol_wall"
     assert step["trial"]["kind"] == "familiarization" and step["trial"]["duration_s"] == 300
@@ -54,6 +70,8 @@ def test_exo_session_repeats_the_winner_and_normalizes_to_unit_length(client, au
     assert sorted(per_controller) == sorted(EXO_CONTROLLERS)
     assert len(per_controller[winners[0]]) == 2, "the survivor of comparison 0 was tried twice"
 
+    if not average_repeats:  # the survivor counts by its second trial
+        per_controller = {c: v[-1:] for c, v in per_controller.items()}
     means = {c: sum(v) / len(v) for c, v in per_controller.items()}
     length = math.sqrt(sum(m * m for m in means.values()))
     normalized = export(client, auth, study_id, "normalized_scores")

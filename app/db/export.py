@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from sqlalchemy import select
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, selectinload
 
 from app.db.models import (
     Comparison,
@@ -24,12 +24,15 @@ Row = dict[str, Any]
 
 
 def _blocks(session: Session, study_id: int, participant: str | None, task: str | None):  # type: ignore[no-untyped-def]
+    """The study's task blocks with their sessions and participants; trials and comparisons are
+    loaded in two more queries, not one per block (a 30-participant study has 120 blocks)."""
     query = (
         select(TaskBlock, StudySession, Participant)
         .join(StudySession, TaskBlock.session_id == StudySession.id)
         .join(Participant, StudySession.participant_id == Participant.id)
         .where(StudySession.study_id == study_id)
         .order_by(StudySession.id, TaskBlock.position)
+        .options(selectinload(TaskBlock.trials), selectinload(TaskBlock.comparisons))
     )
     if participant is not None:
         query = query.where(Participant.code == participant)
@@ -109,9 +112,14 @@ def _comparison_row(p: Participant, ss: StudySession, block: TaskBlock, c: Compa
 def points(
     session: Session, study_id: int, *, participant: str | None = None, task: str | None = None
 ) -> list[Row]:
+    blocks = _blocks(session, study_id, participant, task)
+    of_block: dict[int, list[Point]] = {}
+    query = select(Point).where(Point.block_id.in_([b.id for b, _, _ in blocks])).order_by(Point.controller)
+    for pt in session.scalars(query):
+        of_block.setdefault(pt.block_id, []).append(pt)
     rows: list[Row] = []
-    for block, ss, p in _blocks(session, study_id, participant, task):
-        for pt in session.scalars(select(Point).where(Point.block_id == block.id).order_by(Point.controller)):
+    for block, ss, p in blocks:
+        for pt in of_block.get(block.id, []):
             rows.append(
                 {
                     "participant": p.code,

@@ -45,24 +45,29 @@ _FD_STEP = 1e-6  # rad, central differences of `inverse` for the Newton Jacobian
 # ---- Head angles <-> orientation -----------------------------------------------------------------
 
 
-def _rot(c: np.ndarray, s: np.ndarray, rows: tuple[tuple[str, ...], ...]) -> np.ndarray:
-    """(..., 3, 3) matrix from cos/sin arrays and a pattern of "c", "s", "-s", "1", "0" entries."""
-    pick = {"c": c, "s": s, "-s": -s, "1": np.ones_like(c), "0": np.zeros_like(c)}
-    return np.stack([np.stack([pick[e] for e in row], -1) for row in rows], -2)
-
-
 def head_matrix(angles: np.ndarray) -> np.ndarray:
-    """(..., 3) head angles -> (..., 3, 3) head-to-world rotation Ry(rotation) @ Rx(flexion) @ Rz(roll)."""
+    """(..., 3) head angles -> (..., 3, 3) head-to-world rotation Ry(rotation) @ Rx(flexion) @ Rz(roll).
+
+    Rx(f) takes forward (0,0,1) to (0, -sin f, cos f): flexion tips the face down. Ry(r) takes it to
+    (sin r, 0, cos r): rotation turns the face right (+x). Rz(roll) takes right (1,0,0) to
+    (cos, -sin, 0): the right ear drops towards the right shoulder. The product is written out
+    entry by entry: the loop calls this at batch 1-2 every tick, where stacking nine arrays per
+    factor cost ten times the arithmetic.
+    """
     a = np.asarray(angles, dtype=np.float64)
     assert a.shape[-1] == 3, f"expected (..., 3), got {a.shape}"
-    c, s = np.cos(a), np.sin(a)
-    # Rx(f): forward (0,0,1) -> (0, -sin f, cos f), i.e. flexion tips the face down.
-    rx = _rot(c[..., 0], s[..., 0], (("1", "0", "0"), ("0", "c", "-s"), ("0", "s", "c")))
-    # Ry(r): forward (0,0,1) -> (sin r, 0, cos r), i.e. rotation turns the face right (+x).
-    ry = _rot(c[..., 1], s[..., 1], (("c", "0", "s"), ("0", "1", "0"), ("-s", "0", "c")))
-    # Rz(roll): right (1,0,0) -> (cos, -sin, 0), i.e. the right ear drops towards the right shoulder.
-    rz = _rot(c[..., 2], s[..., 2], (("c", "s", "0"), ("-s", "c", "0"), ("0", "0", "1")))
-    return ry @ rx @ rz
+    (cf, cr, cl), (sf, sr, sl) = np.moveaxis(np.cos(a), -1, 0), np.moveaxis(np.sin(a), -1, 0)
+    m = np.empty(a.shape[:-1] + (3, 3))
+    m[..., 0, 0] = cr * cl - sr * sf * sl
+    m[..., 0, 1] = cr * sl + sr * sf * cl
+    m[..., 0, 2] = sr * cf
+    m[..., 1, 0] = -cf * sl
+    m[..., 1, 1] = cf * cl
+    m[..., 1, 2] = -sf
+    m[..., 2, 0] = -sr * cl - cr * sf * sl
+    m[..., 2, 1] = -sr * sl + cr * sf * cl
+    m[..., 2, 2] = cr * cf
+    return m
 
 
 def head_forward(angles: np.ndarray) -> np.ndarray:

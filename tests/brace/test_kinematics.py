@@ -75,6 +75,17 @@ def test_head_matrix_is_the_rotation_its_forward_gives_without_roll() -> None:
     assert_allclose(head_matrix(no_roll), head_rotation(head_forward(no_roll)), atol=1e-12)
 
 
+def test_head_matrix_is_rotation_then_flexion_then_roll() -> None:
+    """Ry(rotation) @ Rx(flexion) @ Rz(roll), each factor written out here."""
+    rng = np.random.default_rng(5)
+    for f, r, roll in _uniform(rng, BEYOND, 50):
+        rx = np.array([[1, 0, 0], [0, np.cos(f), -np.sin(f)], [0, np.sin(f), np.cos(f)]])
+        ry = np.array([[np.cos(r), 0, np.sin(r)], [0, 1, 0], [-np.sin(r), 0, np.cos(r)]])
+        rz = np.array([[np.cos(roll), np.sin(roll), 0], [-np.sin(roll), np.cos(roll), 0], [0, 0, 1]])
+        assert_allclose(head_matrix(np.array([f, r, roll])), ry @ rx @ rz, atol=1e-15)
+    assert head_matrix(np.zeros((4, 5, 3))).shape == (4, 5, 3, 3)
+
+
 def test_angles_from_forward_inverts_head_forward() -> None:
     rng = np.random.default_rng(3)
     a = _uniform(rng, BEYOND, 300) * [1, 1, 0]

@@ -37,8 +37,6 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from app.api.live import recording_root, start_next_trial
 from app.api.live_exo import make_brace
-from app.api.main import API_PREFIX
-from app.api.routes import demo as demo_routes
 from app.config import Settings
 from app.db.errors import Conflict
 from app.db.models import AuditEvent, Participant, Study, StudySession, utcnow
@@ -390,7 +388,6 @@ def install_demo(app: FastAPI, seeder: DemoSeeder) -> None:
     """Seed in the background from the server's start; on shutdown, let the running trials end first
     (the app's own shutdown then closes every runtime)."""
     app.state.demo = seeder
-    app.include_router(demo_routes.router, prefix=API_PREFIX)
     serve_lifespan = app.router.lifespan_context
 
     @asynccontextmanager

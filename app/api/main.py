@@ -18,6 +18,7 @@ from app.api.routes import (
     analysis,
     auth,
     comparisons,
+    demo,
     exo,
     exports,
     funnel,
@@ -78,6 +79,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         funnel,
         exo,
         analysis,
+        demo,
     ):
         app.include_router(module.router, prefix=API_PREFIX)
 

@@ -21,7 +21,7 @@ from app.db.engine import make_engine, make_session_factory
 from app.db.studies import create_study, register_participant
 from app.study.protocol import bundled_protocols
 from tests.utils.cli import invoke
-from tests.utils.study import row_counts
+from tests.utils.study import API, row_counts
 
 PROTOCOLS = {p.name: p for p in bundled_protocols(PROJECT_ROOT / "study_protocols")}
 
@@ -120,3 +120,9 @@ def test_serve_demo_on_a_lab_database_exits_with_the_reason(db_url: str, tmp_pat
     assert "--demo" in result.output and "no demo" in result.output
     assert "NECKSTUDY_DATABASE_URL" in result.output  # how to start the demo instead
     assert row_counts(db_url) == before  # refused before serve writes anything, its admin account too
+
+
+def test_a_server_without_the_demo_says_so(client, auth) -> None:  # type: ignore[no-untyped-def]
+    r = client.get(f"{API}/demo", headers=auth)
+    assert r.status_code == 200, r.text
+    assert r.json() == {"enabled": False, "participants_done": 0, "total": 0, "running": False, "studies": []}

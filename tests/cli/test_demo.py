@@ -15,6 +15,7 @@ import time
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import httpx
 import pytest
@@ -28,6 +29,7 @@ from app.gaze.raw import load_raw_trial
 from app.runtime.exo_recorder import read_exo_recording
 from app.study.knockout import derive_seed
 from app.study.simulated_answer import simulated_answer
+from tests.api.browser.dashboard import Dashboard
 from tests.utils.server import NECKSTUDY, LiveServer
 from tests.utils.study import API, EXO_CONTROLLERS, VR_CONTROLLERS, export, row_counts
 
@@ -145,7 +147,7 @@ def kill_mid_trial(server: LiveServer, url: str, timeout: float = 30) -> set[int
 
 @pytest.mark.slow
 def test_the_demo_seeds_through_the_runtime_survives_a_kill_and_never_duplicates(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, browser: Any
 ) -> None:
     url = f"sqlite:///{tmp_path / 'demo.db'}"
     (tmp_path / "data").mkdir()
@@ -166,8 +168,9 @@ def test_the_demo_seeds_through_the_runtime_survives_a_kill_and_never_duplicates
 
         server.start()
         client = admin(server)
+        watch_the_home_page(browser, server)
         status = wait_until_seeded(server, client)
-        assert status["participants_done"] == status["total"] == VR + EXO
+        assert status["enabled"] and status["participants_done"] == status["total"] == VR + EXO
         check_demo_data(client, left_running)
         client.close()
 
@@ -182,6 +185,27 @@ def test_the_demo_seeds_through_the_runtime_survives_a_kill_and_never_duplicates
         assert stored(url) == before
     finally:
         server.stop()
+
+
+def watch_the_home_page(browser: Any, server: LiveServer) -> None:
+    """The dashboard's home page follows the seeding until both studies are done."""
+    board = Dashboard.open(browser, server, name="demo-home")
+    try:
+        board.sign_in()  # lands on the home page
+        page = board.page
+        page.wait_for_selector("#demo-progress >> text=The demo studies are seeded", timeout=150_000)
+        lines = [" ".join(t.split()) for t in page.locator(".demo-study").all_text_contents()]
+        done = [f"demo-vr {VR} of {VR} participants done", f"demo-exo {EXO} of {EXO} participants done"]
+        assert lines == done
+        bars = page.locator(".demo-study progress")
+        assert [(b.get_attribute("value"), b.get_attribute("max")) for b in bars.all()] == [
+            (str(VR), str(VR)),
+            (str(EXO), str(EXO)),
+        ]
+        board.shot("demo-home")
+    finally:
+        errors = board.close()
+    assert not errors, errors
 
 
 def check_demo_data(client: httpx.Client, left_running: set[int]) -> None:

@@ -1,4 +1,4 @@
-"""The demo's progress (only on a server started with `neckstudy serve --demo`)."""
+"""The demo's progress: how far `neckstudy serve --demo` has seeded its studies (nothing on other servers)."""
 
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ class DemoStudyStatus(BaseModel):
 
 
 class DemoStatus(BaseModel):
+    enabled: bool  # the server was started with --demo
     participants_done: int  # sessions finished, over the demo's studies
     total: int
     running: bool
@@ -29,4 +30,7 @@ class DemoStatus(BaseModel):
 @router.get("", response_model=DemoStatus)
 def read_demo(request: Request, _user: CurrentExperimenter) -> DemoStatus:
     """How far the demo's seeding is: finished sessions of each demo study."""
-    return DemoStatus.model_validate(request.app.state.demo.status())
+    seeder = getattr(request.app.state, "demo", None)
+    if seeder is None:
+        return DemoStatus(enabled=False, participants_done=0, total=0, running=False, studies=[])
+    return DemoStatus.model_validate({"enabled": True, **seeder.status()})

@@ -75,6 +75,15 @@ def test_sign_in_shows_the_api_reason_then_signs_in_and_out(tab: Dashboard) -> N
         assert r.status_code == 401, r.text
 
 
+def test_the_home_page_has_no_demo_panel_on_a_lab_server(dashboard: Dashboard) -> None:
+    page = dashboard.page
+    with page.expect_response(lambda r: r.url.endswith("/api/v1/demo")) as response:
+        dashboard.goto("/")
+    assert response.value.status == 200 and response.value.json()["enabled"] is False
+    page.wait_for_timeout(200)  # the answer is rendered
+    assert page.is_hidden("#demo")
+
+
 def test_every_page_fits_the_screen_with_touch_sized_controls(sized: Dashboard) -> None:
     with sized.api() as http:  # a study with a session, so the pages show one
         study = http.post("/studies", json={"name": f"layout-{sized.viewport}", "protocol": "vr_four_tasks"})

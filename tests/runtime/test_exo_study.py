@@ -1,10 +1,11 @@
 """Exo sessions over REST: a whole simulated study, and a real participant's trials scored by hand.
 
 The study is the bundled exo_symbol_wall protocol (three controllers, a knockout of two comparisons
-with the winner tried again, 90 s trials, 300 s of familiarization) for 12 simulated participants,
-every session live on its own runtime and brace, sped up. Nothing in the protocol is shortened:
-12 x (300 + 4 x 90) s = 2.2 h of task time, 396 000 brace-loop ticks, which take this 2-core machine
-~6 minutes even at full speed (half of a tick is the IK and the simulated searcher; see
+with the winner tried again, 90 s trials) for 12 simulated participants, every session live on its
+own runtime and brace, sped up. Only the familiarization is shortened, from 300 s to 30 s: the brace
+holds still while the participant practises, and its full length cost 45 % of the test's time (the
+bundled 300 s is pinned in tests/api/test_exo_flow.py). 12 x (30 + 4 x 90) s = 78 min of task time,
+234 000 brace-loop ticks: about 4 minutes on this 2-core machine even at full speed (see
 docs/benchmarks.md, "Exo loop").
 """
 
@@ -17,11 +18,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from fastapi.testclient import TestClient
 
 from app.api.main import create_app
 from app.brace.kinematics import forward, load_geometry
-from app.config import Settings
+from app.config import PROJECT_ROOT, Settings
 from app.db.migrate import upgrade
 from app.runtime.exo_recorder import read_exo_recording
 from tests.utils.exo import assert_within_limits
@@ -29,7 +31,6 @@ from tests.utils.study import (
     API,
     EXO_CONTROLLERS,
     audit_kinds,
-    create_study,
     export,
     login,
     make_experimenter,
@@ -38,12 +39,22 @@ from tests.utils.study import (
 )
 
 PARTICIPANTS = 12
+FAMILIARIZATION_S = 30
 SAFETY_KINDS = {"speed_limited", "limit_slide", "roll_hold", "non_finite", "stale_gaze", "device_fault"}
 SAFETY_KINDS |= {"estop", "outside_limits"}
 
 
+def short_familiarization() -> str:
+    """The bundled exo protocol with a familiarization of FAMILIARIZATION_S."""
+    protocol = yaml.safe_load((PROJECT_ROOT / "study_protocols" / "exo_symbol_wall.yaml").read_text())
+    (task,) = protocol["tasks"]
+    assert task["familiarization_s"] == 300 and task["trial_s"] == 90
+    task["familiarization_s"] = FAMILIARIZATION_S
+    return yaml.safe_dump(protocol)
+
+
 @pytest.mark.slow
-@pytest.mark.timeout(3600)  # over the suite's 600 s: ~6 min on the quiet machine, ~10 under load
+@pytest.mark.timeout(3600)  # over the suite's 600 s: ~4 min on the quiet machine, ~7 under load
 def test_twelve_simulated_participants_run_the_exo_protocol(tmp_path: Path) -> None:
     url = f"sqlite:///{tmp_path / 'exo.db'}"
     upgrade(url)
@@ -51,7 +62,10 @@ def test_twelve_simulated_participants_run_the_exo_protocol(tmp_path: Path) -> N
     started = time.monotonic()
     with TestClient(create_app(Settings(DATABASE_URL=url, DATA_DIR=tmp_path / "data"))) as client:
         auth = login(client)
-        study = create_study(client, auth, "exo_symbol_wall")
+        body = {"name": "exo-12", "protocol_yaml": short_familiarization()}
+        r = client.post(f"{API}/studies", json=body, headers=auth)
+        assert r.status_code == 201, r.text
+        study = r.json()
         # One participant after another, as a lab runs them: each session live on its own runtime and
         # brace (and viewer) while it runs; between trials the preference is answered over REST.
         ran: dict[int, int] = defaultdict(int)
@@ -91,7 +105,9 @@ def test_twelve_simulated_participants_run_the_exo_protocol(tmp_path: Path) -> N
         assert len(rows) == 5 * PARTICIPANTS and all(r["status"] == "finished" for r in rows)
         trials = [r for r in rows if r["kind"] == "comparison"]
         fams = [r for r in rows if r["kind"] == "familiarization"]
-        assert all(r["duration_s"] == 90 for r in trials) and all(r["duration_s"] == 300 for r in fams)
+        assert all(r["duration_s"] == 90 for r in trials) and all(
+            r["duration_s"] == FAMILIARIZATION_S for r in fams
+        )
         assert all(r["score"] is None for r in fams)
         # Simulated scores: symbols found by gaze dwell, out of the wall's 48.
         assert all(r["max_score"] == 48 and 0 <= r["score"] <= 48 for r in trials)
@@ -154,7 +170,8 @@ def test_twelve_simulated_participants_run_the_exo_protocol(tmp_path: Path) -> N
                 assert np.degrees(np.ptp(true[:, :2], axis=0)).max() < 0.1
             else:
                 assert np.degrees(np.ptp(true[:, 1])) > 5  # the controller turned the head
-    print(f"\n12 simulated exo sessions: {elapsed:.0f} s wall for {PARTICIPANTS * 660} s of task time")
+    task_s = PARTICIPANTS * (FAMILIARIZATION_S + 4 * 90)
+    print(f"\n12 simulated exo sessions: {elapsed:.0f} s wall for {task_s} s of task time")
 
 
 ENTERED_PROTOCOL = """

@@ -68,6 +68,11 @@ def attach_brace_scene(
     return {"experimenter": scene.port}
 
 
+# Scene updates per second at most: every frame of the 90 Hz VR loop passes; a sped-up simulated
+# session's are coalesced to the newest instead of competing with its loop for the interpreter.
+MAX_VIEW_HZ = 120.0
+
+
 def _feed(
     runtime: SessionRuntime, role: str, scene: Any, after_show: Callable[[str, Any], None] | None
 ) -> None:
@@ -82,7 +87,7 @@ def _feed(
             after_show(role, item)
 
     worker: LatestWorker[LiveFrame | ExoFrame | str] = LatestWorker(
-        show, name=f"viewer-{runtime.session_id}-{role}"
+        show, name=f"viewer-{runtime.session_id}-{role}", min_interval=1.0 / MAX_VIEW_HZ
     )
     runtime.frame_sinks.append(worker.submit)
     runtime.idle_sinks.append(worker.submit)

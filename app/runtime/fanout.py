@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from typing import Generic, TypeVar
 
@@ -10,10 +11,18 @@ T = TypeVar("T")
 
 
 class LatestWorker(Generic[T]):
-    """Calls `consume(value)` on a worker thread with the newest submitted value; older ones are dropped."""
+    """Calls `consume(value)` on a worker thread with the newest submitted value; older ones are dropped.
 
-    def __init__(self, consume: Callable[[T], None], name: str = "latest-worker") -> None:
+    `min_interval` (s) spaces the calls: values that arrive faster are coalesced to the newest, which
+    is still consumed once the interval has passed (a sped-up simulated trial would otherwise render
+    thousands of scene updates a second for a browser that shows 60).
+    """
+
+    def __init__(
+        self, consume: Callable[[T], None], name: str = "latest-worker", min_interval: float = 0.0
+    ) -> None:
         self._consume = consume
+        self._min_interval = min_interval
         self._value: T | None = None
         self._has_value = False
         self._cond = threading.Condition()
@@ -30,14 +39,21 @@ class LatestWorker(Generic[T]):
             self._cond.notify()
 
     def _run(self) -> None:
+        ready_at = 0.0
         while True:
             with self._cond:
-                while not self._has_value and not self._closed:
-                    self._cond.wait()
+                while not self._closed:
+                    if not self._has_value:
+                        self._cond.wait()
+                    elif (wait := ready_at - time.monotonic()) > 0:
+                        self._cond.wait(wait)
+                    else:
+                        break
                 if self._closed:
                     return
                 value, self._has_value = self._value, False
             self._consume(value)  # type: ignore[arg-type]
+            ready_at = time.monotonic() + self._min_interval
 
     def close(self) -> None:
         with self._cond:

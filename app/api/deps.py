@@ -73,15 +73,21 @@ def experimenter_credential(request: Request) -> str | None:
     return _bearer(request) or request.cookies.get(COOKIE_NAME) or None
 
 
-def current_experimenter(request: Request, db: SessionDep) -> Experimenter:
+def current_experimenter(request: Request) -> Experimenter:
+    """The signed-in experimenter, read in a reading session of its own: a writing request's session
+    holds SQLite's one write lock until the request ends, and a request that stops a trial waits for
+    the trial's thread to store its result (which needs that lock)."""
     token = experimenter_credential(request)
     if not token:
         raise HTTPException(status.HTTP_401_UNAUTHORIZED, SIGN_IN, headers={"WWW-Authenticate": "Bearer"})
-    user = experimenter_for_token(db, token)
-    if user is None:
-        if session_for_participant_token(db, token) is not None:
-            raise HTTPException(status.HTTP_403_FORBIDDEN, PARTICIPANT_NOT_ALLOWED)
-        raise HTTPException(status.HTTP_401_UNAUTHORIZED, BAD_TOKEN, headers={"WWW-Authenticate": "Bearer"})
+    with request.app.state.session_factory() as db:
+        user = experimenter_for_token(db, token)
+        if user is None:
+            if session_for_participant_token(db, token) is not None:
+                raise HTTPException(status.HTTP_403_FORBIDDEN, PARTICIPANT_NOT_ALLOWED)
+            raise HTTPException(
+                status.HTTP_401_UNAUTHORIZED, BAD_TOKEN, headers={"WWW-Authenticate": "Bearer"}
+            )
     return user
 
 

@@ -191,3 +191,40 @@ def test_participant_token_gets_only_blinded_stream_fields(client, db_url) -> No
     with pytest.raises(WebSocketDisconnect):
         with client.websocket_connect(f"/api/v1/sessions/{sid}/stream?token=wrong") as ws:
             ws.receive_json()
+
+
+LONG_PROTOCOL = SHORT_PROTOCOL.replace(
+    "familiarization_s: 0.3, trial_s: 0.6", "familiarization_s: 60, trial_s: 60"
+)
+
+
+@pytest.mark.parametrize("how", ["stop", "close"])
+def test_stopping_a_running_trial_answers_at_once_and_stores_the_abort(client, db_url, how) -> None:  # type: ignore[no-untyped-def]
+    """The request's sign-in must not hold the database while the trial's last result is written:
+    on SQLite that was the single write lock, and the request waited the runtime's 5 s join."""
+    make_experimenter(db_url)
+    auth = login(client)
+    r = client.post(
+        "/api/v1/studies", json={"name": f"stop-{how}", "protocol_yaml": LONG_PROTOCOL}, headers=auth
+    )
+    session = start_session(client, auth, r.json()["id"], register(client, auth))
+    sid, trial = session["id"], session["next"]["trial"]["id"]
+    assert (
+        client.post(f"/api/v1/sessions/{sid}/live", json={"source": "simulated"}, headers=auth).status_code
+        == 200
+    )
+    assert client.post(f"/api/v1/trials/{trial}/run", headers=auth).status_code == 202
+    time.sleep(0.5)  # a few ticks recorded
+    began = time.monotonic()
+    if how == "stop":
+        r = client.post(f"/api/v1/sessions/{sid}/live/stop", headers=auth)
+        assert r.status_code == 200 and r.json()["running_trial"] is None, r.text
+    else:
+        assert client.delete(f"/api/v1/sessions/{sid}/live", headers=auth).status_code == 204
+    took = time.monotonic() - began
+    assert took < 2.5, f"the request took {took:.1f} s"
+    rows = client.get(f"/api/v1/studies/{session['study_id']}/export/trials", headers=auth).json()
+    (stopped,) = [row for row in rows if row["trial_id"] == trial]
+    reason = "stopped by the experimenter" if how == "stop" else "session runtime closed"
+    assert stopped["status"] == "aborted" and stopped["abort_reason"] == reason, stopped
+    assert stopped["recording_path"]

@@ -11,6 +11,7 @@ import uvicorn
 from fastapi import FastAPI
 from sqlalchemy import select
 
+from app.cli.logs import log_config
 from app.config import Settings, get_settings
 from app.db.accounts import create_experimenter
 from app.db.engine import make_engine, make_session_factory
@@ -80,7 +81,7 @@ def serve(
     host, port = host or settings.HOST, port or settings.PORT
     if seeder is not None:
         _install_demo(app, seeder, settings, f"http://{host}:{port}/", first_start=password is not None)
-    uvicorn.run(app, host=host, port=port, log_level="info")
+    uvicorn.run(app, host=host, port=port, log_level="info", log_config=log_config())
 
 
 def _prepare_demo(app: FastAPI, participants: int | None) -> DemoSeeder:

@@ -18,7 +18,6 @@ class Settings(BaseSettings):
     DATABASE_URL: str = "sqlite:///./neckstudy.db"
     HOST: str = "127.0.0.1"
     PORT: int = 8000
-    VISER_PORT: int = 8081
     # Where the server writes trial recordings, training runs and reports.
     DATA_DIR: Path = Path("./neckstudy-data")
     # The lab's eye-head recordings (read only); defaults to the workspace's shared data.

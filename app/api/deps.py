@@ -6,6 +6,7 @@ from collections.abc import Iterator
 from typing import Annotated
 
 from fastapi import Depends, Header, HTTPException, Path, Request, status
+from fastapi.requests import HTTPConnection
 from sqlalchemy.orm import Session
 
 from app.config import Settings
@@ -19,11 +20,23 @@ COOKIE_NAME = "neckstudy_token"
 # What a request without valid credentials is told; a participant's client can receive these too,
 # so they are part of the vocabulary that must not name a controller (views.participant_vocabulary).
 SIGN_IN = "sign in: send 'Authorization: Bearer <token>'"
+WS_SIGN_IN = "sign in: send ?token=<token>"  # WebSockets: a browser cannot set their headers
 BAD_TOKEN = "invalid or expired token"
 PARTICIPANT_NOT_ALLOWED = "a participant token cannot use experimenter endpoints"
 PARTICIPANT_SIGN_IN = "send the session's participant token"
 UNKNOWN_PARTICIPANT_TOKEN = "unknown participant token"
-AUTH_MESSAGES = (SIGN_IN, BAD_TOKEN, PARTICIPANT_NOT_ALLOWED, PARTICIPANT_SIGN_IN, UNKNOWN_PARTICIPANT_TOKEN)
+NO_VIEWER = "no live viewer for session"  # followed by the session's id
+VIEWER_CLOSED = "the viewer closed"
+AUTH_MESSAGES = (
+    SIGN_IN,
+    WS_SIGN_IN,
+    BAD_TOKEN,
+    PARTICIPANT_NOT_ALLOWED,
+    PARTICIPANT_SIGN_IN,
+    UNKNOWN_PARTICIPANT_TOKEN,
+    NO_VIEWER,
+    VIEWER_CLOSED,
+)
 
 # Database ids in paths: bounded so no back end overflows on a hostile value.
 DbId = Annotated[int, Path(ge=1, le=2**31 - 1)]
@@ -60,7 +73,7 @@ def get_protocols(request: Request) -> dict[str, Protocol]:
 ProtocolsDep = Annotated[dict[str, Protocol], Depends(get_protocols)]
 
 
-def _bearer(request: Request) -> str | None:
+def _bearer(request: HTTPConnection) -> str | None:
     header = request.headers.get("authorization", "")
     scheme, _, value = header.partition(" ")
     if scheme.lower() == "bearer" and value.strip():
@@ -71,6 +84,11 @@ def _bearer(request: Request) -> str | None:
 def experimenter_credential(request: Request) -> str | None:
     """The token the request authenticates with: the bearer header, else the dashboard cookie."""
     return _bearer(request) or request.cookies.get(COOKIE_NAME) or None
+
+
+def websocket_credential(websocket: HTTPConnection) -> str | None:
+    """A WebSocket's token: `?token=` (browsers cannot set headers on one), else the bearer header."""
+    return websocket.query_params.get("token") or _bearer(websocket) or None
 
 
 def current_experimenter(request: Request) -> Experimenter:

@@ -25,37 +25,35 @@ from app.viewer.participant import ParticipantScene
 
 def attach_scenes(
     runtime: SessionRuntime,
-    host: str,
     *,
     on_start: StartCallback | None = None,
     after_show: Callable[[str, LiveFrame], None] | None = None,
 ) -> dict[str, int]:
     """Start the session's participant and experimenter scenes and feed them every frame.
 
+    Both listen on loopback ports only (app.viewer.server); browsers reach them through the
+    signed-in proxy routes (app.api.routes.viewers).
     Each scene draws on its own thread from the newest frame, so the 90 Hz loop never waits on a
     viewer; the idle screen goes through the same thread, so it is never overdrawn by a trial's
     last frame. `on_start` is the experimenter view's Start (None: disabled); `after_show(role,
     frame)` runs after a scene drew a frame (the bench times it).
     """
     scenes = {
-        "participant": ParticipantScene.create(host),
-        "experimenter": ExperimenterScene.create(host, on_start=on_start, on_stop=lambda: runtime.stop()),
+        "participant": ParticipantScene.create(),
+        "experimenter": ExperimenterScene.create(on_start=on_start, on_stop=lambda: runtime.stop()),
     }
     for role, scene in scenes.items():
         _feed(runtime, role, scene, after_show)
     return {role: scene.port for role, scene in scenes.items()}
 
 
-def attach_brace_scene(
-    runtime: SessionRuntime, host: str, *, on_start: StartCallback | None = None
-) -> dict[str, int]:
+def attach_brace_scene(runtime: SessionRuntime, *, on_start: StartCallback | None = None) -> dict[str, int]:
     """Start an exo session's experimenter scene (the brace at its measured pose, its limits, the
     gaze on the wall; Found and EMERGENCY STOP) and feed it every frame, as `attach_scenes` does.
     The participant wears the brace: there is no participant scene."""
     brace = runtime.brace
     assert brace is not None, "an exo session's runtime has its brace"
     scene = BraceScene.create(
-        host,
         brace.geometry,
         wall_layout(0),  # every trial's wall has the same grid; the panel names the request
         on_estop=lambda: runtime.estop(VIEWER_ACTOR),
@@ -97,7 +95,7 @@ def _feed(
 def install_live(app: FastAPI, *, viewers: bool = True) -> None:
     """Give the app a runtime manager, a source factory and, per live session, its viewers (VR: the
     participant's and the experimenter's; exo: the experimenter's brace view)."""
-    settings = app.state.settings
+    settings = app.state.settings  # NECKSTUDY_HOST is the HTTP server's alone: scenes bind loopback
     app.state.runtimes = RuntimeManager()
     app.state.viewer_ports = {}
 
@@ -119,7 +117,7 @@ def install_live(app: FastAPI, *, viewers: bool = True) -> None:
                 starting.release()
 
         attach = attach_brace_scene if runtime.brace is not None else attach_scenes
-        ports = attach(runtime, settings.HOST, on_start=start)
+        ports = attach(runtime, on_start=start)
         app.state.viewer_ports[ss.id] = ports
 
         def forget_ports() -> None:

@@ -30,6 +30,7 @@ from app.api.routes import (
     sessions,
     studies,
     trials,
+    viewers,
 )
 from app.config import Settings, get_settings
 from app.db.engine import make_engine, make_session_factory
@@ -76,6 +77,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         exports,
         participant_view,
         live,
+        viewers,
         funnel,
         exo,
         analysis,

@@ -63,7 +63,7 @@ def _live_trial(seconds: float, root: Path) -> tuple[ExoOutcome, float]:
         brace=make_brace("simulated", session_id=0),
     )
     try:
-        port = attach_brace_scene(runtime, "127.0.0.1")["experimenter"]
+        port = attach_brace_scene(runtime)["experimenter"]
         with _browsers([port]):
             time.sleep(0.5)  # the client's handshake
             done: list[ExoOutcome] = []

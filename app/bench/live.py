@@ -77,7 +77,7 @@ def _run_sessions(n: int, duration_s: float, root: Path) -> tuple[list[TrialOutc
             runtime = SessionRuntime(
                 session_id=i, source=SimulatedParticipantSource(seed=i), recording_root=root
             )
-            ports += attach_scenes(runtime, "127.0.0.1", after_show=after_show).values()
+            ports += attach_scenes(runtime, after_show=after_show).values()
             stack.callback(runtime.close)
             runtimes.append(runtime)
         stack.enter_context(_browsers(ports))

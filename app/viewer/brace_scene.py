@@ -33,6 +33,7 @@ from app.tasks.symbol_wall import WallLayout
 from app.viewer.controls import StartCallback, TrialButtons, set_visible
 from app.viewer.conversions import to_viser_matrices, to_viser_points, wxyz_from_matrix
 from app.viewer.experimenter import IDLE
+from app.viewer.server import loopback_server
 from app.viewer.symbol_wall import WallHandles, add_symbol_wall
 
 # Drawn at most this often from the 50 Hz loop's frames (see ExperimenterScene.DRAW_HZ); a frame
@@ -99,7 +100,6 @@ class BraceScene(TrialButtons):
 
     @staticmethod
     def create(
-        host: str,
         geometry: BraceGeometry,
         layout: WallLayout,
         *,
@@ -110,10 +110,9 @@ class BraceScene(TrialButtons):
         limits: Limits | None = None,
         draw_hz: float | None = DRAW_HZ,
     ) -> BraceScene:
-        """Start a server on a free port of `host` with the static parts drawn and the brace hidden.
+        """Start a server on a free loopback port with the static parts drawn and the brace hidden.
 
         Args:
-            host: the interface to bind.
             geometry: the brace drawn (`kinematics.load_geometry()`).
             layout: the symbol wall of the session's trials.
             on_estop: stops the brace now; runs on viser's thread pool.
@@ -124,8 +123,7 @@ class BraceScene(TrialButtons):
             limits: the software limits drawn as the cone (default: the brace's `Limits()`).
             draw_hz: caps how often `show` draws (None: every frame).
         """
-        server = viser.ViserServer(host=host, port=0, verbose=False)
-        server.gui.configure_theme(show_logo=False, show_share_button=False)
+        server = loopback_server()
         server.initial_camera.position = to_viser_points(DEFAULT_HEAD_ORIGIN + CAMERA_OFFSET)
         server.initial_camera.look_at = to_viser_points(CAMERA_TARGET)
         scene = server.scene

@@ -24,6 +24,7 @@ from app.runtime.frames import LiveFrame
 from app.viewer.controls import StartCallback, TrialButtons, set_visible
 from app.viewer.conversions import to_viser_points, wxyz_from_columns
 from app.viewer.cubes import SentCubes, add_task_cubes, set_task_cubes
+from app.viewer.server import loopback_server
 
 GAZE_LENGTH = 20.0  # metres of each drawn gaze ray: past the search cubes' spawn plane (z = 20)
 GAZE_COLOURS = {"left": (30, 144, 255), "right": (255, 64, 64)}  # RGB
@@ -73,22 +74,19 @@ class ExperimenterScene(TrialButtons):
 
     @staticmethod
     def create(
-        host: str = "127.0.0.1",
         on_start: StartCallback | None = None,
         on_stop: Callable[[], None] | None = None,
         draw_hz: float | None = DRAW_HZ,
     ) -> ExperimenterScene:
-        """Start a server on a free port of `host`; a missing callback leaves its button disabled.
+        """Start a server on a free loopback port; a missing callback leaves its button disabled.
 
         Args:
-            host: the interface to bind.
             on_start: starts the session's next trial; returns a message for the panel when there
                 is nothing to start (None when a trial started). Runs on viser's thread pool.
             on_stop: stops the running trial.
             draw_hz: caps how often `show` draws skippable frames (None: every frame).
         """
-        server = viser.ViserServer(host=host, port=0, verbose=False)
-        server.gui.configure_theme(show_logo=False, show_share_button=False)
+        server = loopback_server()
         server.initial_camera.position = to_viser_points(DEFAULT_HEAD_ORIGIN + CAMERA_OFFSET)
         server.initial_camera.look_at = to_viser_points(CAMERA_TARGET)
         scene = server.scene

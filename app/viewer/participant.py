@@ -18,6 +18,7 @@ from app.runtime.frames import LiveFrame
 from app.viewer.camera import aim_camera
 from app.viewer.conversions import to_viser_points
 from app.viewer.cubes import SentCubes, add_task_cubes, set_task_cubes
+from app.viewer.server import loopback_server
 
 # Vertical field of view (viser's fov is vertical): 100 degrees, about an HMD's (the Vive Pro Eye
 # shows ~100-110 degrees per eye), so the cubes appear at the size and eccentricity they had in VR.
@@ -51,10 +52,9 @@ class ParticipantScene:
     _message_shown: bool = field(init=False, default=False)
 
     @staticmethod
-    def create(host: str = "127.0.0.1") -> ParticipantScene:
-        """Start a server on a free port of `host` with the (hidden) cubes and idle message."""
-        server = viser.ViserServer(host=host, port=0, verbose=False)
-        server.gui.configure_theme(show_logo=False, show_share_button=False)
+    def create() -> ParticipantScene:
+        """Start a server on a free loopback port with the (hidden) cubes and idle message."""
+        server = loopback_server()
         server.gui.main_panel.minimize()  # no GUI here; keep the panel out of the view
         # Image-based lighting took most of the renderer's frame time (software GL: 11 fps with the
         # default environment map, ~45 without), and the view must keep up with 90 Hz updates. An

@@ -47,15 +47,17 @@ class RawClient:
     so the client sends one; from then on it receives the broadcast and its own per-client stream.
     """
 
-    port: int
+    port: int | None = None  # a scene's raw port (loopback) ...
     received: list[bytes] = field(default_factory=list)
     keep: bool = True  # False: take messages off the wire without keeping them (long runs)
+    url: str | None = None  # ... or a WebSocket URL (the server's signed-in proxy of a scene)
     _ws: ClientConnection | None = None
     _thread: threading.Thread | None = None
 
     def __enter__(self) -> RawClient:
+        assert (self.port is None) != (self.url is None), "a port or a URL"
         self._ws = connect(
-            f"ws://127.0.0.1:{self.port}",
+            self.url or f"ws://127.0.0.1:{self.port}",
             subprotocols=[Subprotocol(f"viser-v{viser.__version__}")],
             max_size=None,
             compression=None,

@@ -7,6 +7,7 @@
 // Idempotency-Key, and a refused one is shown with the API's reason.
 import {
   $,
+  API,
   ApiError,
   api,
   attempt,
@@ -20,9 +21,11 @@ import {
   showError,
   startPage,
   table,
+  token,
   when,
 } from "/static/js/api.js";
 import { participantToken, rememberParticipantToken, stepText, taskName } from "/static/js/session.js";
+import { viewerSrc } from "/static/js/viewer.js";
 
 const EXO_MAX_SCORE = 48; // a symbol-wall trial's default maximum: every symbol on the wall
 const FAST_POLL_MS = 300; // while a live trial runs
@@ -498,14 +501,17 @@ function render() {
   const viewer = $("#viewer");
   const port = live?.experimenter_viewer_port ?? null;
   const viewHidden = sessionStorage.getItem(VIEW_HIDDEN_KEY) === "true";
-  const src = port === null || viewHidden ? null : `/viewer/?websocket=ws://${location.hostname}:${port}&hideViserLogo`;
-  if (src === null) {
+  // Through the server's signed-in proxy: the URL stays the same for a new source's scene, so the
+  // scene's port (a new one per attached source) says when to load the view afresh.
+  const src = port === null || viewHidden ? null : viewerSrc(`${API}/sessions/${s.id}/viewer`, token());
+  const view = src === null ? null : `${port} ${src}`;
+  if (view === null) {
     viewer.hidden = true;
     // Unloaded, not only hidden: a hidden viewer would keep rendering and reconnecting.
-    if (viewer.dataset.src) viewer.src = "about:blank";
-    delete viewer.dataset.src;
-  } else if (viewer.dataset.src !== src) {
-    viewer.dataset.src = src;
+    if (viewer.dataset.view) viewer.src = "about:blank";
+    delete viewer.dataset.view;
+  } else if (viewer.dataset.view !== view) {
+    viewer.dataset.view = view;
     viewer.src = src;
     viewer.hidden = false;
   }

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
+from urllib.parse import quote, urlsplit
 
 import pytest
 import uvicorn
@@ -98,12 +100,38 @@ def serve(app: Any) -> Iterator[str]:
         thread.join(timeout=10)
 
 
+def viewer_url(base: str, path: str, token: str) -> str:
+    """The /viewer/ page on a scene through the server's signed-in proxy at `path`, as the pages open it."""
+    socket = f"{base.replace('http://', 'ws://')}{path}?token={quote(token, safe='')}"
+    return f"{base}/viewer/?websocket={quote(socket, safe='')}&hideViserLogo"
+
+
+def websockets_of(page: Any) -> list[str]:
+    """The URLs of the WebSockets `page` opens from now on (viser's, opened in a worker, included)."""
+    urls: list[str] = []
+    page.on("websocket", lambda ws: urls.append(ws.url))
+    return urls
+
+
+def assert_proxied(urls: list[str], base: str, path: str) -> None:
+    """The viewer connected, only ever to the server's own host and port at `path` (signed in), never
+    to a scene's raw viser port."""
+    assert urls, "the viewer opened no WebSocket"
+    own = urlsplit(base).netloc
+    for url in urls:
+        parts = urlsplit(url)
+        assert (parts.scheme, parts.netloc, parts.path) == ("ws", own, path), url
+        assert parts.query.startswith("token="), url
+
+
 def viewer_frame(page: Any) -> Any:
     """The participant page's embedded viewer, once connected."""
     page.wait_for_selector("#viewer:not([hidden])", timeout=PAGE_WAIT_S * 1000)
-    wait_for(
-        lambda: any("/viewer/" in f.url for f in page.frames), timeout=PAGE_WAIT_S, what="the viewer iframe"
-    )
+    deadline = time.monotonic() + PAGE_WAIT_S
+    while not any("/viewer/" in f.url for f in page.frames):
+        assert time.monotonic() < deadline, "timed out waiting for the viewer iframe"
+        # A Playwright call, not a sleep: only while one runs are the frame's navigation events delivered.
+        page.wait_for_timeout(50)
     frame = next(f for f in page.frames if "/viewer/" in f.url)
     frame.wait_for_function(CONNECTED_JS, timeout=PAGE_WAIT_S * 1000, polling=100)
     return frame

@@ -88,7 +88,6 @@ def scene(calls: Calls) -> Iterator[BraceScene]:
         return "Waiting for the participant's preference (A or B): enter it, then Start."
 
     brace = BraceScene.create(
-        "127.0.0.1",
         GEOMETRY,
         SymbolWall(SEED).layout,
         on_estop=calls("estop"),
@@ -214,9 +213,7 @@ def test_the_panel_reads_the_request_and_the_brace_state(scene: BraceScene) -> N
 def test_the_controller_is_never_sent_when_the_experimenter_is_blinded(calls: Calls) -> None:
     payloads = {}
     for blinded in (True, False):
-        brace = BraceScene.create(
-            "127.0.0.1", GEOMETRY, SymbolWall(SEED).layout, on_estop=calls("e"), on_found=calls("f")
-        )
+        brace = BraceScene.create(GEOMETRY, SymbolWall(SEED).layout, on_estop=calls("e"), on_found=calls("f"))
         try:
             with RawClient(brace.port) as client:
                 wait_for(lambda b=brace: len(b.server.get_clients()) == 1, what="the raw client")
@@ -259,9 +256,7 @@ def test_the_buttons_call_their_callbacks(scene: BraceScene, calls: Calls) -> No
 
 
 def test_frames_are_drawn_at_most_at_draw_hz_but_events_at_once(calls: Calls) -> None:
-    brace = BraceScene.create(
-        "127.0.0.1", GEOMETRY, SymbolWall(SEED).layout, on_estop=calls("e"), on_found=calls("f")
-    )
+    brace = BraceScene.create(GEOMETRY, SymbolWall(SEED).layout, on_estop=calls("e"), on_found=calls("f"))
     try:
         now = [0.0]
         brace.clock = lambda: now[0]

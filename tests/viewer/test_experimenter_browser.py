@@ -1,9 +1,10 @@
 """The experimenter's view in a real browser: Start runs the session's next trial, Stop aborts it.
 
-Chromium opens `/viewer/?websocket=ws://HOST:PORT` on a live server's experimenter scene (as the
-dashboard embeds it), presses Start in viser's panel, sees the trial run in the rendered scene (the
-cubes move, the head frame shows), presses Stop, and finds over REST that the trial was aborted
-with the experimenter's reason. The buttons are enabled only when they can act.
+Chromium opens `/viewer/` on a live server's experimenter scene through the server's signed-in
+proxy (as the dashboard embeds it: never the scene's raw port), presses Start in viser's panel,
+sees the trial run in the rendered scene (the cubes move, the head frame shows), presses Stop, and
+finds over REST that the trial was aborted with the experimenter's reason. The buttons are enabled
+only when they can act.
 """
 
 from __future__ import annotations
@@ -16,7 +17,17 @@ import pytest
 
 from app.config import PROJECT_ROOT
 from tests.utils.study import API, login, make_experimenter, register, start_session
-from tests.viewer.browser import BATCHED_POSITIONS_JS, CONNECTED_JS, NODE_JS, PAGE_WAIT_S, screenshot, serve
+from tests.viewer.browser import (
+    BATCHED_POSITIONS_JS,
+    CONNECTED_JS,
+    NODE_JS,
+    PAGE_WAIT_S,
+    assert_proxied,
+    screenshot,
+    serve,
+    viewer_url,
+    websockets_of,
+)
 from tests.viewer.wire import wait_for
 
 VIEWPORT = {"width": 960, "height": 540}
@@ -61,7 +72,9 @@ def test_start_and_stop_in_the_experimenter_view(browser, app, db_url) -> None: 
         page = browser.new_page(viewport=VIEWPORT)
         page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
         page.on("pageerror", lambda e: errors.append(str(e)))
-        page.goto(f"{base}/viewer/?websocket=ws://127.0.0.1:{port}&hideViserLogo")
+        sockets = websockets_of(page)
+        proxy = f"{API}/sessions/{sid}/viewer"
+        page.goto(viewer_url(base, proxy, auth["Authorization"].removeprefix("Bearer ")))
         page.wait_for_function(CONNECTED_JS, timeout=PAGE_WAIT_S * 1000, polling=100)
         page.get_by_text("No trial running.").wait_for(timeout=PAGE_WAIT_S * 1000)
         assert _buttons(page) == {"Start": True, "Stop": False}
@@ -99,3 +112,5 @@ def test_start_and_stop_in_the_experimenter_view(browser, app, db_url) -> None: 
         assert step["trial"]["status"] == "pending" and step["trial"]["id"] != first["id"]  # its replacement
         page.close()
         assert errors == []
+        assert_proxied(sockets, base, proxy)  # the scene moved and took clicks, over the server's port
+        assert not any(f":{port}" in url for url in sockets)

@@ -3,7 +3,8 @@
 The server runs in its own process (uvicorn on the app, as a lab serves it). A simulated
 participant (sped up) does all 28 trials of `vr_four_tasks`; the experimenter's side is REST (run
 each trial, give the answers between comparisons) while BOTH the participant's page and the
-experimenter's view stay open in the browser for the whole run. Each page carries a probe that
+experimenter's view stay open in the browser for the whole run, both through the server's
+signed-in proxy (never a scene's raw port). Each page carries a probe that
 counts, every rendered frame, whether its camera, cubes or head frame changed, so each trial's
 updates are seen however slowly the test polls. At the end: every trial finished (comparisons with
 a score), each page saw every trial move, no page logged an error or lost its connection, and every
@@ -25,7 +26,16 @@ from app.db.migrate import upgrade
 from app.gaze.raw import load_raw_trial
 from tests.utils.server import LiveServer
 from tests.utils.study import API, create_study, login, make_experimenter, register, start_session
-from tests.viewer.browser import BATCHED_POSITIONS_JS, CONNECTED_JS, PAGE_WAIT_S, screenshot, viewer_frame
+from tests.viewer.browser import (
+    BATCHED_POSITIONS_JS,
+    CONNECTED_JS,
+    PAGE_WAIT_S,
+    assert_proxied,
+    screenshot,
+    viewer_frame,
+    viewer_url,
+    websockets_of,
+)
 from tests.viewer.synthetic import CONTROLLER_NAMES
 
 SPEED = 30  # a 30 s trial in about a second of wall time (more when the machine is busy)
@@ -118,11 +128,14 @@ def test_a_whole_simulated_vr_session_runs_live_with_both_views_open(browser, se
         ports = r.json()
 
         participant_page = browser.new_page(viewport=VIEWPORT)
+        participant_sockets = websockets_of(participant_page)
         participant_page.goto(f"{server.base_url}/participant/{session['participant_token']}")
         participant = Watched(participant_page, viewer_frame(participant_page), "/cubes", None)
         experimenter_page = browser.new_page(viewport=VIEWPORT)
-        viewer = f"/viewer/?websocket=ws://127.0.0.1:{ports['experimenter_viewer_port']}&hideViserLogo"
-        experimenter_page.goto(f"{server.base_url}{viewer}")
+        experimenter_sockets = websockets_of(experimenter_page)
+        proxy = f"{API}/sessions/{sid}/viewer"
+        token = auth["Authorization"].removeprefix("Bearer ")
+        experimenter_page.goto(viewer_url(server.base_url, proxy, token))
         experimenter_page.wait_for_function(CONNECTED_JS, timeout=PAGE_WAIT_S * 1000, polling=100)
         experimenter = Watched(experimenter_page, experimenter_page.main_frame, "/targets", "/head")
 
@@ -173,6 +186,11 @@ def test_a_whole_simulated_vr_session_runs_live_with_both_views_open(browser, se
             if trial["trial"]["kind"] == "comparison":
                 assert p["camera"] > 0 and e["node"] > 0, trial
         assert participant.errors == [] and experimenter.errors == []
+        # Both views moved over the server's own port, never a raw viser port.
+        assert_proxied(participant_sockets, server.base_url, f"{API}/participant/viewer")
+        assert_proxied(experimenter_sockets, server.base_url, proxy)
+        raw = [f":{ports[key]}" for key in ("participant_viewer_port", "experimenter_viewer_port")]
+        assert not [url for url in participant_sockets + experimenter_sockets if any(p in url for p in raw)]
         assert not [
             name for name in CONTROLLER_NAMES if any(name in text.lower() for text in participant_text)
         ]

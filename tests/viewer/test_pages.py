@@ -56,6 +56,7 @@ def test_participant_page_embeds_a_locked_viewer(client: TestClient, study_sessi
     assert '<iframe id="viewer"' in page and 'tabindex="-1"' in page and 'style="pointer-events:none"' in page
     assert "addEventListener(type, swallow, true)" in page  # capture-phase key handlers
     assert "/api/v1/participant/view" in page and "X-Participant-Token" in page
+    assert 'viewerSrc("/api/v1/participant/viewer", token)' in page  # through the signed-in proxy
     assert not [name for name in CONTROLLER_NAMES if name in page.lower()]
 
 

@@ -27,8 +27,8 @@ def _capture(scene: ParticipantScene | ExperimenterScene) -> RawClient:
         for i, frame in enumerate(frames(N_FRAMES, controller="quadrant")):
             scene.show(frame)
             time.sleep(max(0.0, start + (i + 1) * TICK - time.perf_counter()))
+        n = len(client.received)  # before: the idle screen may arrive before the next line runs
         scene.idle("Please wait for the next trial")
-        n = len(client.received)
         wait_for(lambda: len(client.received) > n, what="the idle screen")
         time.sleep(0.2)
     return client

@@ -4,8 +4,10 @@ participant's page and the QR code of its link.
 The dashboard is static HTML/JS/CSS from `static/`; every page signs in through the REST API itself
 (the token lives in the browser's sessionStorage), so these routes serve files and know no user.
 
-The participant's page embeds the participant scene's viewer, whose ViserServer runs on its own port
-per live session. The page learns that port from `GET /participant/{token}/viewer`, which asks the
+The participant's page embeds the participant scene's viewer, whose ViserServer runs on its own
+loopback port per live session; the page connects through the signed-in proxy on this server's port
+(`WS /api/v1/participant/viewer`, app/api/routes/viewers.py). It learns whether a scene runs, and when
+a new one replaced it, from the port that `GET /participant/{token}/viewer` gives, which asks the
 callable stored by `set_viewer_lookup` (session id -> port, None while no participant scene runs).
 """
 
@@ -70,6 +72,12 @@ def set_viewer_lookup(app: FastAPI, lookup: Callable[[int], int | None]) -> None
     setattr(app.state, VIEWER_LOOKUP, lookup)
 
 
+def participant_viewer_port(app: FastAPI, session_id: int) -> int | None:
+    """The port of the session's participant viewer by the lookup, None while none runs (or none is set)."""
+    lookup: Callable[[int], int | None] | None = getattr(app.state, VIEWER_LOOKUP, None)
+    return None if lookup is None else lookup(session_id)
+
+
 def _file_under(root: Path, asset: str, headers: dict[str, str] | None = None) -> FileResponse:
     """A file below `root` by a relative path that cannot leave it (404 otherwise)."""
     parts = asset.replace("\\", "/").split("/")
@@ -108,7 +116,7 @@ def read_static(asset: str) -> FileResponse:
 @router.get("/viewer")
 @router.get("/viewer/")
 def read_viewer() -> FileResponse:
-    """viser's client; open as `/viewer/?websocket=ws://HOST:PORT`."""
+    """viser's client; open as `/viewer/?websocket=<URL-encoded ws://HOST/api/v1/...viewer?token=...>`."""
     return FileResponse(VIEWER_BUILD / "index.html", media_type="text/html")
 
 
@@ -132,8 +140,7 @@ def read_participant_viewer(token: Token, request: Request, db: SessionDep) -> d
     ss: StudySession | None = session_for_participant_token(db, token)
     if ss is None:
         raise HTTPException(404, UNKNOWN_PARTICIPANT_TOKEN)
-    lookup: Callable[[int], int | None] | None = getattr(request.app.state, VIEWER_LOOKUP, None)
-    return {"port": None if lookup is None else lookup(ss.id)}
+    return {"port": participant_viewer_port(request.app, ss.id)}
 
 
 @router.get("/sessions/{session_id}/participant-qr.svg")

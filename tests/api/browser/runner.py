@@ -17,9 +17,10 @@ STEP_JS = "() => document.body.dataset.step"
 # The runner waits for the experimenter: a trial to start, an answer to give, or nothing left to do.
 WAITING_JS = """() => !document.body.dataset.busy &&
   /(^trial:\\d+:pending$|^answer:|^finished)/.test(document.body.dataset.step || '')"""
+# A new source's view: its URL (through the proxy) is the old one's, the scene's port is new.
 NEW_VIEWER_JS = """(before) => {
   const viewer = document.querySelector('#viewer');
-  return !viewer.hidden && viewer.getAttribute('src') && viewer.getAttribute('src') !== before;
+  return !viewer.hidden && viewer.dataset.view && viewer.dataset.view !== before;
 }"""
 
 
@@ -71,19 +72,30 @@ def attach(page: Any, source: str, *, speed: float, lead_in: float = 0) -> None:
     page.fill("#lead-in", f"{lead_in:g}")
     page.select_option("#source", source)
     page.fill("#speed", f"{speed:g}")
-    before = page.locator("#viewer").get_attribute("src")
+    before = page.locator("#viewer").get_attribute("data-view")
     page.click("#attach")
     page.locator(".message.ok", has_text="Gaze source attached").last.wait_for()
     page.wait_for_function(NEW_VIEWER_JS, arg=before or "")
     live_view(page)
 
 
+def _websocket_of(viewer_url: str) -> str | None:
+    """The `websocket` parameter of a /viewer/ URL (viser rewrites it unescaped: both read the same)."""
+    return parse_qs(urlparse(viewer_url).query).get("websocket", [None])[0]
+
+
 def live_view(page: Any) -> Any:
-    """The embedded experimenter view, connected to its viser server."""
+    """The embedded experimenter view, connected to its viser server through the page's own server
+    (signed in: the session's proxy route, never a scene's raw port)."""
     viewer = page.locator("#viewer")
-    server = viewer.get_attribute("src").split("&")[0]  # /viewer/?websocket=ws://HOST:PORT
+    socket = _websocket_of(viewer.get_attribute("src"))
+    assert socket is not None
+    parts = urlparse(socket)
+    assert parts.netloc == urlparse(page.url).netloc, socket
+    assert re.fullmatch(r"/api/v1/sessions/\d+/viewer", parts.path), socket
+    assert parts.query.startswith("token="), socket
     frame = viewer.element_handle().content_frame()
-    frame.wait_for_url(lambda url: server in url)
+    frame.wait_for_url(lambda url: _websocket_of(url) == socket)
     frame.wait_for_function(CONNECTED_JS, polling=100)
     return frame
 

@@ -99,13 +99,17 @@ def current_experimenter(request: Request) -> Experimenter:
     if not token:
         raise HTTPException(status.HTTP_401_UNAUTHORIZED, SIGN_IN, headers={"WWW-Authenticate": "Bearer"})
     with request.app.state.session_factory() as db:
-        user = experimenter_for_token(db, token)
-        if user is None:
-            if session_for_participant_token(db, token) is not None:
-                raise HTTPException(status.HTTP_403_FORBIDDEN, PARTICIPANT_NOT_ALLOWED)
-            raise HTTPException(
-                status.HTTP_401_UNAUTHORIZED, BAD_TOKEN, headers={"WWW-Authenticate": "Bearer"}
-            )
+        return experimenter_of(db, token)
+
+
+def experimenter_of(db: Session, token: str) -> Experimenter:
+    """The token's experimenter; HTTPException 403 for a participant's token, 401 for any other
+    (unknown, expired or revoked). The one rule for REST and the WebSockets alike."""
+    user = experimenter_for_token(db, token)
+    if user is None:
+        if session_for_participant_token(db, token) is not None:
+            raise HTTPException(status.HTTP_403_FORBIDDEN, PARTICIPANT_NOT_ALLOWED)
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, BAD_TOKEN, headers={"WWW-Authenticate": "Bearer"})
     return user
 
 

@@ -21,7 +21,7 @@ from contextlib import AbstractContextManager, suppress
 from dataclasses import dataclass
 from typing import Literal
 
-from fastapi import WebSocket
+from fastapi import HTTPException, WebSocket
 from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 from starlette.websockets import WebSocketDisconnect, WebSocketState
@@ -30,17 +30,15 @@ from websockets.exceptions import ConnectionClosed, InvalidHandshake
 from websockets.typing import Subprotocol
 
 from app.api.deps import (
-    BAD_TOKEN,
     NO_VIEWER,
-    PARTICIPANT_NOT_ALLOWED,
     PARTICIPANT_SIGN_IN,
     UNKNOWN_PARTICIPANT_TOKEN,
     VIEWER_CLOSED,
     WS_SIGN_IN,
+    experimenter_of,
     websocket_credential,
 )
 from app.api.routes.pages import participant_viewer_port
-from app.db.accounts import experimenter_for_token
 from app.db.session_flow import session_for_participant_token
 from app.viewer.server import VIEWER_HOST
 
@@ -49,7 +47,7 @@ log = logging.getLogger(__name__)
 Scene = Literal["experimenter", "participant"]
 
 # Close codes of a refused connection (4000-4999 are the application's; HTTP's numbers, read as such).
-UNAUTHORIZED, FORBIDDEN, NOT_FOUND = 4401, 4403, 4404
+UNAUTHORIZED, NOT_FOUND = 4401, 4404  # and 4403: a participant's token on an experimenter's route
 GOING_AWAY = 1001  # the viewer closed without a close code a browser may be sent
 OPEN_TIMEOUT_S = 5.0  # loopback: a viewer that does not answer in this long is gone
 CLOSE_TIMEOUT_S = 2.0
@@ -72,10 +70,11 @@ def experimenter_refusal(factory: SessionFactory, token: str | None) -> Refusal 
     if not token:
         return Refusal(UNAUTHORIZED, WS_SIGN_IN)
     with factory() as db:
-        if experimenter_for_token(db, token) is not None:
-            return None
-        participant = session_for_participant_token(db, token) is not None
-    return Refusal(FORBIDDEN, PARTICIPANT_NOT_ALLOWED) if participant else Refusal(UNAUTHORIZED, BAD_TOKEN)
+        try:
+            experimenter_of(db, token)
+        except HTTPException as exc:  # 401 or 403: the close code is 4000 + the HTTP status
+            return Refusal(4000 + exc.status_code, exc.detail)
+    return None
 
 
 def participant_session(factory: SessionFactory, token: str | None) -> int | Refusal:

@@ -12,7 +12,7 @@ from fastapi import APIRouter, Query, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import FileResponse
 from pydantic import BaseModel, Field
 
-from app.api.deps import CurrentExperimenter, DbId, SessionDep, actor_of
+from app.api.deps import CurrentExperimenter, DbId, SessionDep, actor_of, websocket_credential
 from app.api.live import recording_root, start_live_trial
 from app.api.live_exo import session_brace
 from app.api.schemas import Strict, TrialOut
@@ -189,9 +189,7 @@ def download_recording(
 
 def _ws_role(websocket: WebSocket, session_id: int) -> str | None:
     """'experimenter', 'participant' (only for its own session) or None."""
-    token = (
-        websocket.query_params.get("token") or websocket.headers.get("authorization", "").partition(" ")[2]
-    )
+    token = websocket_credential(websocket)
     if not token:
         return None
     with websocket.app.state.session_factory() as db:
